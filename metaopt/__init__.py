@@ -1,0 +1,36 @@
+"""metaopt: pluggable metaheuristics compared fairly, first on online UAV path planning.
+
+>>> import metaopt
+>>> opt = metaopt.make("iwpa", pack_size=50)
+>>> res = opt.minimize(problem, metaopt.Budget(max_evaluations=10_000), rng)
+"""
+
+from metaopt.constraints import Ranking
+from metaopt.core import (
+    Budget,
+    ConfigError,
+    Evaluator,
+    History,
+    OptimizeResult,
+    Optimizer,
+    Problem,
+    Progress,
+)
+from metaopt.registry import available, make, optimizer_class, register
+
+__all__ = [
+    "Budget",
+    "ConfigError",
+    "Evaluator",
+    "History",
+    "OptimizeResult",
+    "Optimizer",
+    "Problem",
+    "Progress",
+    "Ranking",
+    "available",
+    "make",
+    "optimizer_class",
+    "register",
+]
+__version__ = "0.1.0"

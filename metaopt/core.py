@@ -1,0 +1,301 @@
+"""The optimizer protocol: problems, budgets, results and the evaluator that counts every evaluation.
+
+An optimizer never calls ``problem.evaluate`` itself: it calls an :class:`Evaluator`, which enforces the
+:class:`Budget` exactly (a batch that would overrun ``max_evaluations`` is truncated, then the search
+stops), keeps the best point ever evaluated under the shared :class:`~metaopt.constraints.Ranking`, and
+records the history. That makes budgets, best-so-far results and histories identical in meaning for
+every optimizer, whatever its structure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from metaopt.constraints import Ranking
+
+
+class ConfigError(ValueError):
+    """A user-facing error in a parameter or input; its message is one line naming the bad value."""
+
+
+@runtime_checkable
+class Problem(Protocol):
+    """Anything with a dimension, a box and a batched ``evaluate``: no subclassing needed.
+
+    ``evaluate(Y)`` takes ``(N, dim)`` and returns an object with ``objective`` and ``violation``
+    arrays of shape ``(N,)`` (violation 0 where feasible), or a plain ``(N,)`` objective array for an
+    unconstrained problem.
+    """
+
+    @property
+    def dim(self) -> int: ...
+
+    @property
+    def lower(self) -> NDArray[np.float64]: ...
+
+    @property
+    def upper(self) -> NDArray[np.float64]: ...
+
+    def evaluate(self, Y: NDArray[np.float64]) -> Any: ...
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Limits of one run; ``None`` means no limit. Each limit is honoured exactly:
+
+    - ``max_evaluations``: never one evaluation more (the last batch is truncated);
+    - ``max_iterations``: main-loop iterations of the algorithm;
+    - ``max_seconds``: wall clock; checked before each batch, the best so far is returned.
+    """
+
+    max_evaluations: int | None = None
+    max_iterations: int | None = None
+    max_seconds: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_evaluations", "max_iterations"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or int(v) != v or v < 1):
+                raise ConfigError(f"{name}={v!r}: must be a positive integer or null")
+        if self.max_seconds is not None and not (self.max_seconds > 0):
+            raise ConfigError(f"max_seconds={self.max_seconds!r}: must be a positive number or null")
+
+
+class History(NamedTuple):
+    """Best-so-far trace, one entry per completed iteration (entry 0: after initialisation)."""
+
+    iteration: NDArray[np.int64]
+    evaluations: NDArray[np.int64]
+    best_objective: NDArray[np.float64]
+    best_violation: NDArray[np.float64]
+
+
+@dataclass
+class OptimizeResult:
+    """The outcome of :meth:`Optimizer.minimize`.
+
+    ``x`` is the best point ever evaluated (shape ``(dim,)``) under the run's constraint rule;
+    ``objective`` and ``violation`` are its values and ``feasible`` is ``violation == 0``.
+    ``stop_reason`` is ``completed`` (the algorithm's own end), ``max_evaluations``, ``max_iterations``,
+    ``max_seconds`` or ``callback``. ``extra`` holds optimizer-specific numbers.
+    """
+
+    x: NDArray[np.float64]
+    objective: float
+    violation: float
+    feasible: bool
+    evaluations: int
+    iterations: int
+    history: History
+    stop_reason: str
+    wall_time_s: float
+    optimizer: str = ""
+    extra: dict[str, float] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (
+            f"OptimizeResult(optimizer={self.optimizer!r}, objective={self.objective:.6g}, "
+            f"violation={self.violation:.3g}, feasible={self.feasible}, evaluations={self.evaluations}, "
+            f"iterations={self.iterations}, stop_reason={self.stop_reason!r})"
+        )
+
+
+class Progress(NamedTuple):
+    """What a callback sees after each iteration; return ``True`` from the callback to stop."""
+
+    iteration: int
+    evaluations: int
+    best_x: NDArray[np.float64]
+    best_objective: float
+    best_violation: float
+
+
+class BudgetExhausted(Exception):
+    """Raised by the evaluator to unwind a search whose budget is spent."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+def _as_box(problem: Any) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
+    dim = int(problem.dim)
+    lower = np.broadcast_to(np.asarray(problem.lower, dtype=float), (dim,)).copy()
+    upper = np.broadcast_to(np.asarray(problem.upper, dtype=float), (dim,)).copy()
+    if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+        raise ConfigError("problem bounds must be finite")
+    if np.any(lower > upper):
+        raise ConfigError("problem bounds must satisfy lower <= upper")
+    return dim, lower, upper
+
+
+class Evaluator:
+    """Counts, limits and remembers every evaluation of one run (see the module docstring)."""
+
+    def __init__(
+        self,
+        problem: Any,
+        budget: Budget,
+        ranking: Ranking,
+        callback: Callable[[Progress], bool | None] | None = None,
+    ) -> None:
+        self.problem = problem
+        self.dim, self.lower, self.upper = _as_box(problem)
+        self.budget = budget
+        self.ranking = ranking
+        self.callback = callback
+        self.evaluations = 0
+        self.iterations = 0
+        self.best_x = (self.lower + self.upper) / 2.0
+        self.best_objective = math.inf
+        self.best_violation = math.inf
+        self._rows: list[tuple[int, int, float, float]] = []
+        self._start = time.perf_counter()
+
+    @property
+    def elapsed_s(self) -> float:
+        return time.perf_counter() - self._start
+
+    def __call__(self, X: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Evaluate a batch ``(N, dim)``; returns ``(objective, violation)``, each ``(N,)``.
+
+        Raises :class:`BudgetExhausted` when the budget leaves no room for the whole batch (after
+        evaluating the part that fits) or when the time is up.
+        """
+        b = self.budget
+        if b.max_seconds is not None and self.elapsed_s >= b.max_seconds:
+            raise BudgetExhausted("max_seconds")
+        truncated = False
+        if b.max_evaluations is not None:
+            room = b.max_evaluations - self.evaluations
+            if room <= 0:
+                raise BudgetExhausted("max_evaluations")
+            if len(X) > room:
+                X, truncated = X[:room], True
+        if len(X) == 0:
+            return np.empty(0), np.empty(0)
+        out = self.problem.evaluate(X)
+        if hasattr(out, "objective"):
+            f = np.asarray(out.objective, dtype=float)
+            v = np.asarray(getattr(out, "violation", np.zeros(len(X))), dtype=float)
+        else:
+            f = np.asarray(out, dtype=float)
+            v = np.zeros(len(X))
+        self.evaluations += len(X)
+        i = self.ranking.best(f, v)
+        if self.ranking.better(f[i], v[i], self.best_objective, self.best_violation):
+            self.best_x = np.array(X[i], dtype=float)
+            self.best_objective, self.best_violation = float(f[i]), float(v[i])
+        if truncated:
+            raise BudgetExhausted("max_evaluations")
+        return f, v
+
+    def record(self) -> None:
+        """Append the current best to the history (at the current iteration count)."""
+        row = (self.iterations, self.evaluations, self.best_objective, self.best_violation)
+        if not self._rows or self._rows[-1] != row:
+            self._rows.append(row)
+
+    def end_iteration(self) -> None:
+        """Mark one main-loop iteration done; stops the run on ``max_iterations`` or the callback."""
+        self.iterations += 1
+        self.record()
+        if self.callback is not None:
+            stop = self.callback(
+                Progress(self.iterations, self.evaluations, self.best_x.copy(),
+                         self.best_objective, self.best_violation)
+            )
+            if stop:
+                raise BudgetExhausted("callback")
+        if self.budget.max_iterations is not None and self.iterations >= self.budget.max_iterations:
+            raise BudgetExhausted("max_iterations")
+
+    def result(self, stop_reason: str, optimizer: str = "") -> OptimizeResult:
+        if self._rows and self._rows[-1][1] != self.evaluations:
+            self._rows.append(
+                (self.iterations, self.evaluations, self.best_objective, self.best_violation)
+            )
+        rows = self._rows or [(0, 0, math.inf, math.inf)]
+        it, ev, bo, bv = (np.array(c) for c in zip(*rows, strict=True))
+        return OptimizeResult(
+            x=self.best_x.copy(),
+            objective=self.best_objective,
+            violation=self.best_violation,
+            feasible=self.best_violation == 0.0,
+            evaluations=self.evaluations,
+            iterations=self.iterations,
+            history=History(it.astype(np.int64), ev.astype(np.int64), bo.astype(float), bv.astype(float)),
+            stop_reason=stop_reason,
+            wall_time_s=self.elapsed_s,
+            optimizer=optimizer,
+        )
+
+    def clip(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Clip points to the box, in place, and return them."""
+        return np.clip(X, self.lower, self.upper, out=X)
+
+    def uniform(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+        """``n`` points uniform in the box, shape ``(n, dim)``."""
+        return self.lower + rng.random((n, self.dim)) * (self.upper - self.lower)
+
+
+@dataclass(kw_only=True)
+class Optimizer:
+    """Base of every registered optimizer: a dataclass of parameters plus a ``_search`` method.
+
+    Subclasses implement ``_search(ev, rng)``, calling ``ev(X)`` for every batch and
+    ``ev.end_iteration()`` after every iteration; they may simply return when the algorithm ends.
+    """
+
+    constraint_rule: str = "feasibility"
+    name: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        try:
+            Ranking(self.constraint_rule)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+
+    def minimize(
+        self,
+        problem: Any,
+        budget: Budget | None = None,
+        rng: np.random.Generator | int | None = None,
+        callback: Callable[[Progress], bool | None] | None = None,
+    ) -> OptimizeResult:
+        """Minimise ``problem`` within ``budget`` using randomness from ``rng`` only."""
+        if not isinstance(rng, np.random.Generator):
+            rng = np.random.default_rng(rng)
+        ev = Evaluator(problem, budget or Budget(), Ranking(self.constraint_rule), callback)
+        try:
+            self._search(ev, rng)
+            reason = "completed"
+        except BudgetExhausted as stop:
+            reason = stop.reason
+        res = ev.result(reason, self.name)
+        res.extra.update(self._extra())
+        return res
+
+    def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
+        raise NotImplementedError
+
+    def _extra(self) -> dict[str, float]:
+        return {}
+
+    def params(self) -> dict[str, Any]:
+        """The parameters as a plain dict (what :func:`metaopt.make` accepts)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def check(condition: bool, name: str, value: Any, allowed: str) -> None:
+    """Raise a one-line :class:`ConfigError` naming the bad value when ``condition`` is false."""
+    if not condition:
+        raise ConfigError(f"{name}={value!r}: {allowed}")
