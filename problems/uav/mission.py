@@ -110,8 +110,10 @@ class UavOnlinePathProblem:
         self.max_time_s = float(max_time_s)
         self.n_points = int(n_points)
         self.problem_options = dict(problem_options)
-        # fail on bad options now, not at the first replan
-        self.instance(self._initial_state()[0], self._initial_state()[1])
+        # Fail on bad options now rather than at the first replan, and load the compiled kernel now so
+        # that compilation is not charged to the first plan's wall time.
+        first = self.instance(*self._initial_state())
+        first.evaluate(np.zeros((1, first.dim)))
 
     def _initial_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         ac = self.scenario.aircraft

@@ -1,0 +1,103 @@
+"""``python -m metaopt``: the Hydra entry point, with user errors reported in one line.
+
+Before Hydra starts a single run, the config is composed and every object built once, so that a bad
+name or value exits non-zero with one line on stderr and nothing written. Multirun sweeps get the
+optimizer names checked up front and the rest per job.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from metaopt.config import register_configs
+from metaopt.core import ConfigError
+
+CONFIG_MODULE = "conf"
+
+
+def _fail(message: str) -> None:
+    print(f"metaopt: error: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+@hydra.main(version_base="1.3", config_path="pkg://" + CONFIG_MODULE, config_name="config")
+def _hydra_main(cfg: DictConfig) -> None:
+    from metaopt.app import build_job, run_job
+
+    try:
+        job = build_job(cfg)
+    except ConfigError as e:
+        _fail(str(e))
+    run_job(job, Path(HydraConfig.get().runtime.output_dir), cfg)
+
+
+def _overrides(argv: list[str]) -> list[str] | None:
+    """The plain overrides of ``argv``, or None when it holds Hydra flags (--help, -m, --cfg...)."""
+    return None if any(a.startswith("-") for a in argv) else list(argv)
+
+
+def _one_line(ex: BaseException) -> str:
+    """Hydra and OmegaConf errors span several lines; keep what names the value and the rule."""
+    text = str(ex).strip()
+    cause = ex.__cause__
+    head = text.splitlines()[0] if text else type(ex).__name__
+    if head.startswith("Error merging override "):
+        head = head[len("Error merging override "):]
+    if cause is not None and str(cause).strip():
+        head = f"{head}: {str(cause).strip().splitlines()[0]}"
+    if "Could not find" in text and "Available options" in text:
+        options = [ln.strip() for ln in text.splitlines()[2:] if ln.strip() and ":" not in ln]
+        head = f"{head}; available: {', '.join(options)}"
+    return head
+
+
+def _check_optimizer_names(argv: list[str]) -> None:
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from metaopt.registry import available
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([a for a in argv if not a.startswith("-")])
+    except Exception as e:  # a syntax error: Hydra's own message, condensed
+        _fail(_one_line(e))
+    for o in parsed:
+        if o.key_or_group == "optimizer":
+            values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
+            for v in values:
+                if v not in available():
+                    _fail(f"optimizer={v!r} is not registered; available: {', '.join(available())}")
+
+
+def _prevalidate(overrides: list[str]) -> None:
+    from hydra import compose, initialize_config_module
+
+    from metaopt.app import build_job
+
+    try:
+        with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
+            cfg = compose(config_name="config", overrides=overrides)
+    except Exception as e:
+        _fail(_one_line(e))
+    try:
+        build_job(cfg)
+    except ConfigError as e:
+        _fail(str(e))
+
+
+def main() -> None:
+    register_configs()
+    argv = sys.argv[1:]
+    _check_optimizer_names(argv)
+    plain = _overrides(argv)
+    if plain is not None:
+        _prevalidate(plain)
+    _hydra_main()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,142 @@
+"""The Hydra application behind ``python -m metaopt``: config in, mission files out.
+
+This module knows Hydra and the config layout; it knows nothing of path geometry, which lives in
+:mod:`problems.uav`, nor of file formats, which live in :mod:`metaopt.reporting`.
+"""
+
+from __future__ import annotations
+
+import logging
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+import metaopt
+from metaopt.core import Budget, ConfigError, Optimizer
+from problems import catalog
+from problems.uav import PlanRecord, Scenario, UavOnlinePathProblem
+
+log = logging.getLogger("metaopt")
+
+SCENARIOS = {"paper": Scenario.paper}
+
+
+@dataclass
+class Job:
+    """Everything a run needs, built from a config and validated before anything is written."""
+
+    optimizer: Optimizer
+    mission: UavOnlinePathProblem | None  # a mission, or else
+    problem: Any  # a single static problem
+    budget: Budget
+    seed: int
+    scenario_seed: int
+    meta: dict[str, Any]
+
+
+def build_job(cfg: DictConfig) -> Job:
+    """Turn a composed config into objects; raises :class:`ConfigError` with a one-line message."""
+    if cfg.optimizer is None:
+        raise ConfigError(
+            "no optimizer selected: add +optimizer=NAME, NAME one of: " + ", ".join(metaopt.available())
+        )
+    params = OmegaConf.to_container(cfg.optimizer, resolve=True)
+    assert isinstance(params, dict)
+    name = params.pop("name")
+    try:
+        optimizer = metaopt.make(name, constraint_rule=cfg.constraint_rule, **params)
+    except ConfigError as e:
+        msg = str(e)
+        raise ConfigError(msg if msg.startswith(("optimizer", "unknown", "constraint_rule"))
+                          else "optimizer." + msg) from None
+
+    p = cfg.problem
+    mission, problem = None, None
+    problem_params = OmegaConf.to_container(p, resolve=True)
+    assert isinstance(problem_params, dict)
+    problem_params.pop("name")
+    try:
+        if p.name in SCENARIOS:
+            mission = UavOnlinePathProblem(SCENARIOS[p.name](), **problem_params)
+        elif p.name in catalog.STATIC:
+            problem = catalog.make_static(p.name, **problem_params)
+            problem.evaluate(np.zeros((1, problem.dim)))  # compile/load kernels outside the timing
+        else:
+            names = sorted([*SCENARIOS, *catalog.STATIC])
+            raise ConfigError(f"problem={p.name!r}: allowed: {', '.join(names)}")
+    except ConfigError:
+        raise
+    except ValueError as e:
+        raise ConfigError(f"problem.{e}") from None
+
+    b = cfg.budget
+    deadline = cfg.planner.deadline_s
+    if deadline is not None and not deadline > 0:
+        raise ConfigError(f"planner.deadline_s={deadline!r}: must be a positive number or null")
+    seconds = b.max_seconds if deadline is None else min(x for x in (b.max_seconds, deadline) if x)
+    try:
+        budget = Budget(b.max_evaluations, b.max_iterations, seconds)
+    except ConfigError as e:
+        raise ConfigError(f"budget.{e}") from None
+    if cfg.seed < 0 or cfg.scenario_seed < 0:
+        raise ConfigError(f"seed={cfg.seed}, scenario_seed={cfg.scenario_seed}: seeds must be >= 0")
+    meta = {
+        "optimizer": name,
+        "seed": int(cfg.seed),
+        "scenario_seed": int(cfg.scenario_seed),
+        "problem": p.name,
+        "constraint_rule": cfg.constraint_rule,
+        "optimizer_params": optimizer.params(),
+        "budget": {"max_evaluations": b.max_evaluations, "max_iterations": b.max_iterations,
+                   "max_seconds": b.max_seconds, "deadline_s": deadline},
+    }
+    return Job(optimizer, mission, problem, budget, int(cfg.seed), int(cfg.scenario_seed), meta)
+
+
+def _machine() -> dict[str, str]:
+    return {"python": sys.version.split()[0], "platform": platform.platform(), "numpy": np.__version__}
+
+
+def _log_plan(rec: PlanRecord) -> None:
+    log.info(
+        "t=%5.0f s  distance=%7.0f m  cost=%10.2f  feasible=%-3s  evaluations=%8d  wall=%.3f s",
+        rec.t_s, rec.distance_to_target_m, rec.paper_cost if rec.feasible else rec.objective,
+        "yes" if rec.feasible else "no", rec.evaluations, rec.wall_s,
+    )
+
+
+def run_job(job: Job, out_dir: Path, cfg: DictConfig) -> dict[str, Any]:
+    """Fly the mission (or solve the static problem) and write its files into ``out_dir``."""
+    from metaopt import reporting
+
+    if job.mission is None:
+        log.info("%s on %s, seed=%d -> %s", job.meta["optimizer"], job.meta["problem"], job.seed, out_dir)
+        rng = np.random.default_rng(np.random.SeedSequence(job.seed))
+        res = job.optimizer.minimize(job.problem, job.budget, rng)
+        summary = reporting.write_static(out_dir, res, job.problem, {**job.meta, "machine": _machine()},
+                                         plots=cfg.output.plots)
+        log.info("%s: objective %.6g, violation %.3g, %d evaluations, %d iterations, %.3f s (%s)",
+                 job.meta["optimizer"], res.objective, res.violation, res.evaluations, res.iterations,
+                 res.wall_time_s, res.stop_reason)
+        return summary
+
+    t0 = time.perf_counter()
+    log.info("%s on %s, seed=%d, scenario_seed=%d -> %s", job.meta["optimizer"], job.meta["problem"],
+             job.seed, job.scenario_seed, out_dir)
+    result = job.mission.run(job.optimizer, job.budget, seed=job.seed,
+                             scenario_seed=job.scenario_seed, on_plan=_log_plan)
+    meta = dict(job.meta)
+    meta["mission_wall_s"] = time.perf_counter() - t0
+    meta["machine"] = _machine()
+    summary = reporting.write_mission(out_dir, result, job.mission.scenario, meta,
+                                      plots=cfg.output.plots, plans_shown=cfg.output.plans_shown)
+    log.info("%s: %s at t=%.1f s after %d replans, %d evaluations, min clearance %s m, max turn %.1f deg",
+             job.meta["optimizer"], result.outcome, result.terminal_time_s, result.replans,
+             result.evaluations, summary["min_threat_clearance_m"], result.max_turn_deg)
+    return summary

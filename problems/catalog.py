@@ -1,0 +1,32 @@
+"""Named single-shot problems for ``problem=NAME`` (everything that is not a mission).
+
+Each entry builds a problem from keyword parameters; the Hydra app looks names up here and knows
+nothing of what the problems compute.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from problems.uav import EqualStepProblem, Scenario
+
+
+def paper_t0(**options: Any) -> EqualStepProblem:
+    """The plan at t = 0 of the paper's mission: a static 9-dimensional problem (the paper's fig. 6)."""
+    sc = Scenario.paper()
+    threats = [(a.x_m, a.y_m, a.radius_m) for a in sc.threats]
+    return EqualStepProblem(
+        (sc.uav.x_m, sc.uav.y_m), (sc.target.x_m, sc.target.y_m), sc.uav.heading_deg, threats,
+        half_width_m=sc.half_width_m, **options,
+    )
+
+
+STATIC: dict[str, Callable[..., Any]] = {"paper_t0": paper_t0}
+
+
+def make_static(name: str, **params: Any) -> Any:
+    """Build the static problem ``name``; raises ``ValueError`` naming the allowed names."""
+    if name not in STATIC:
+        raise ValueError(f"problem={name!r}: allowed: {', '.join(sorted(STATIC))}")
+    return STATIC[name](**params)
