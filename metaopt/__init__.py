@@ -11,8 +11,8 @@ from metaopt.core import (
     ConfigError,
     Evaluator,
     History,
-    OptimizeResult,
     Optimizer,
+    OptimizeResult,
     Problem,
     Progress,
 )

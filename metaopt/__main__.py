@@ -67,7 +67,10 @@ def _check_optimizer_names(argv: list[str]) -> None:
         _fail(_one_line(e))
     for o in parsed:
         if o.key_or_group == "optimizer":
-            values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.get_value_element_as_str()]
+            if o.is_sweep_override():
+                values = list(o.sweep_string_iterator())
+            else:
+                values = [o.get_value_element_as_str()]
             for v in values:
                 if v not in available():
                     _fail(f"optimizer={v!r} is not registered; available: {', '.join(available())}")

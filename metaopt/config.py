@@ -60,6 +60,17 @@ class PlanProblemConfig:
 
 
 @dataclass
+class FunctionProblemConfig:
+    """A benchmark function (``problem=sphere``, ``rastrigin``, ...; see :mod:`problems.functions`)."""
+
+    name: str = "sphere"
+    dim: int = 10
+    shifted: bool = False
+    rotated: bool = False
+    instance_seed: int = 0
+
+
+@dataclass
 class MetaoptConfig:
     optimizer: Any = None
     problem: Any = None
@@ -93,6 +104,7 @@ def register_configs() -> None:
     cs.store(name="metaopt_schema", node=MetaoptConfig)
     cs.store(group="schema/problem", name="mission", node=MissionProblemConfig)
     cs.store(group="schema/problem", name="plan", node=PlanProblemConfig)
+    cs.store(group="schema/problem", name="function", node=FunctionProblemConfig)
     shipped = {p.name[:-5] for p in (resources.files("conf") / "optimizer").iterdir()
                if p.name.endswith(".yaml")}
     for name in available():

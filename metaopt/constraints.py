@@ -51,4 +51,6 @@ class Ranking:
 
     def best(self, objective: ArrayLike, violation: ArrayLike) -> int:
         """Index of the best candidate (the first among equals)."""
-        return int(self.order(objective, violation)[0])
+        k1, k2 = self.keys(objective, violation)
+        tied = np.flatnonzero(k1 == k1.min())
+        return int(tied[np.argmin(k2[tied])])

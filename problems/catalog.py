@@ -7,8 +7,10 @@ nothing of what the problems compute.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
+from problems.functions import FUNCTIONS, BenchmarkFunction, make_function
 from problems.uav import EqualStepProblem, Scenario
 
 
@@ -23,6 +25,11 @@ def paper_t0(**options: Any) -> EqualStepProblem:
 
 
 STATIC: dict[str, Callable[..., Any]] = {"paper_t0": paper_t0}
+# The benchmark functions, each with the parameters dim, shifted, rotated and instance_seed.
+FUNCTION_PROBLEMS: dict[str, Callable[..., BenchmarkFunction]] = {
+    name: partial(make_function, name) for name in FUNCTIONS
+}
+STATIC.update(FUNCTION_PROBLEMS)
 
 
 def make_static(name: str, **params: Any) -> Any:

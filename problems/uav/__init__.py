@@ -5,9 +5,9 @@
 - :class:`UavOnlinePathProblem`: the receding-horizon mission (SPEC section 6).
 """
 
-from problems.uav.planning import Evaluation, EqualStepProblem
-from problems.uav.scenario import Aircraft, Scenario
 from problems.uav.mission import MissionResult, PlanRecord, UavOnlinePathProblem
+from problems.uav.planning import EqualStepProblem, Evaluation
+from problems.uav.scenario import Aircraft, Scenario
 
 __all__ = [
     "Aircraft",

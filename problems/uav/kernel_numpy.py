@@ -85,3 +85,11 @@ def evaluate_numpy(
     paper = 0.2 * turn_sum + 0.3 * length_sum + 0.5 * threat_sum
     paper_cost = np.where(violation == 0.0, paper, np.inf)
     return objective, violation, paper_cost
+
+
+def prepare(p: CostParams) -> CostParams:
+    """The numpy kernel works from the parameters as they are."""
+    return p
+
+
+evaluate = evaluate_numpy

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from problems.uav import geometry
-from problems.uav.kernel_numpy import CostParams, evaluate_numpy
+from problems.uav import geometry, kernel_numpy
+from problems.uav.kernel_numpy import CostParams
 
 YAW_UNITS = ("deg", "rad")
 
@@ -125,7 +126,12 @@ class EqualStepProblem:
             length_scale=float(length_scale),
             distance_floor_m=float(distance_floor_m),
         )
-        self._kernel = _select_kernel(kernel)
+        if t.shape[0] and distance_floor_m >= t[:, 2].min():
+            raise ValueError(f"distance_floor_m={distance_floor_m}: must be below every threat radius")
+        module = _select_kernel(kernel)
+        self.kernel = module.__name__.rsplit("_", 1)[-1]  # "numpy" or "numba": what actually runs
+        self._kernel = module.evaluate
+        self._prepared = module.prepare(self.cost_params)
 
     @property
     def dim(self) -> int:
@@ -139,12 +145,12 @@ class EqualStepProblem:
 
     def evaluate(self, Y: ArrayLike) -> Evaluation:
         """Objective and violation of candidates ``Y`` of shape ``(N, dim)``."""
-        objective, violation, _ = self._kernel(self._batch(Y), self.cost_params)
+        objective, violation, _ = self._kernel(self._batch(Y), self._prepared)
         return Evaluation(objective, violation)
 
     def paper_cost(self, Y: ArrayLike) -> NDArray[np.float64]:
         """The literal cost of eqs. 8-11 (degrees and metres), ``inf`` where any constraint breaks."""
-        return self._kernel(self._batch(Y), self.cost_params)[2]
+        return self._kernel(self._batch(Y), self._prepared)[2]
 
     def waypoints(self, Y: ArrayLike) -> NDArray[np.float64]:
         """World coordinates of S, P_1..P_m, T for each candidate: shape ``(N, m + 2, 2)``."""
@@ -169,15 +175,16 @@ class EqualStepProblem:
 KERNELS = ("auto", "numpy", "numba")
 
 
-def _select_kernel(name: str):  # type: ignore[no-untyped-def]
+def _select_kernel(name: str) -> ModuleType:
+    """The kernel module: numba where asked or available ("auto"), else the numpy twin."""
     if name not in KERNELS:
         raise ValueError(f"kernel={name!r}: allowed values are {', '.join(KERNELS)}")
     if name == "numpy":
-        return evaluate_numpy
+        return kernel_numpy
     try:
-        from problems.uav.kernel_numba import evaluate_numba
+        from problems.uav import kernel_numba
     except ImportError:
         if name == "numba":
             raise
-        return evaluate_numpy
-    return evaluate_numba
+        return kernel_numpy
+    return kernel_numba
