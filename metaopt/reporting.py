@@ -64,6 +64,7 @@ def mission_summary(result: MissionResult, meta: dict[str, Any]) -> dict[str, An
         "replans": result.replans,
         "min_threat_clearance_m": _finite(result.min_threat_clearance_m),
         "max_turn_deg": float(result.max_turn_deg),
+        "turn_violations": int(result.turn_violations),
         "flown_length_m": float(result.flown_length_m),
         "evaluations": int(result.evaluations),
         "evaluations_per_plan_median": float(statistics.median(evals)) if evals else 0.0,

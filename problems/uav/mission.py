@@ -62,6 +62,7 @@ class MissionResult:
     plans: list[PlanRecord]
     min_threat_clearance_m: float
     max_turn_deg: float
+    turn_violations: int  # seconds whose heading change exceeded the turn limit
     flown_length_m: float
     first_plan: Any = None  # the optimizer's full result for the plan at t = 0 (with its history)
     first_problem: EqualStepProblem | None = None
@@ -85,6 +86,8 @@ class UavOnlinePathProblem:
         scenario's time step.
     max_time_s : the mission times out when it has not succeeded by then.
     n_points : stations per plan (the dimension of each plan).
+    threat_margin_m : added to every threat radius when planning (not when checking for a hit);
+        0 is the paper. Plans treat threats as fixed, so a margin buys room for their motion.
     **problem_options : passed to every :class:`EqualStepProblem` (yaw unit, start-heading constraint...).
     """
 
@@ -94,6 +97,7 @@ class UavOnlinePathProblem:
         control_period_s: float = 1.0,
         max_time_s: float = 300.0,
         n_points: int = 9,
+        threat_margin_m: float = 0.0,
         **problem_options: Any,
     ) -> None:
         dt = scenario.time_step_s
@@ -107,8 +111,11 @@ class UavOnlinePathProblem:
         self.scenario = scenario
         self.control_period_s = float(control_period_s)
         self.steps_per_plan = int(round(steps))
+        if threat_margin_m < 0:
+            raise ValueError(f"threat_margin_m={threat_margin_m}: must be >= 0")
         self.max_time_s = float(max_time_s)
         self.n_points = int(n_points)
+        self.threat_margin_m = float(threat_margin_m)
         self.problem_options = dict(problem_options)
         # Fail on bad options now rather than at the first replan, and load the compiled kernel now so
         # that compilation is not charged to the first plan's wall time.
@@ -136,7 +143,7 @@ class UavOnlinePathProblem:
         if uav_heading_deg is None:
             uav_heading_deg = math.degrees(math.atan2(velocities_m_s[0, 1], velocities_m_s[0, 0]))
         threats = [
-            (positions_m[2 + j, 0], positions_m[2 + j, 1], a.radius_m)
+            (positions_m[2 + j, 0], positions_m[2 + j, 1], a.radius_m + self.threat_margin_m)
             for j, a in enumerate(sc.threats)
         ]
         return EqualStepProblem(
@@ -258,5 +265,6 @@ class UavOnlinePathProblem:
         return MissionResult(
             outcome=outcome, terminal_time_s=float(terminal), trajectory=trajectory, plans=plans,
             min_threat_clearance_m=float(min_clearance), max_turn_deg=float(turns.max(initial=0.0)),
+            turn_violations=int(np.sum(turns > self.problem_options.get("max_turn_deg", 30.0) + 1e-9)),
             flown_length_m=flown_length, first_plan=first_plan, first_problem=first_problem,
         )

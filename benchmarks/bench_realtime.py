@@ -1,0 +1,170 @@
+"""Real-time figures of the core: objective throughput, time per replan, whole missions, compile time.
+
+    python benchmarks/bench_realtime.py [--repeats 7] [--write-docs]
+
+Prints every figure; with ``--write-docs`` also rewrites the generated part of docs/performance.md.
+Everything is measured side by side in this one run, single-threaded, and reported as medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+
+import metaopt
+from problems import catalog
+from problems.uav import Scenario, UavOnlinePathProblem
+
+ROOT = Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "performance.md"
+BEGIN, END = "<!-- BEGIN GENERATED: bench_realtime -->", "<!-- END GENERATED: bench_realtime -->"
+
+
+def throughput(kernel: str, batch: int, repeats: int) -> float:
+    """Median evaluations per second of ``paper_t0``'s objective on uniform random batches."""
+    p = catalog.paper_t0(kernel=kernel)
+    rng = np.random.default_rng(0)
+    Y = p.lower + rng.random((batch, p.dim)) * (p.upper - p.lower)
+    p.evaluate(Y)
+    calls = max(3, 200_000 // batch)
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            p.evaluate(Y)
+        rates.append(batch * calls / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def mission(name: str, deadline_s: float | None = None) -> dict:
+    m = UavOnlinePathProblem(Scenario.paper())
+    budget = metaopt.Budget(max_seconds=deadline_s)
+    t0 = time.perf_counter()
+    r = m.run(metaopt.make(name), budget, seed=0, scenario_seed=0)
+    wall = time.perf_counter() - t0
+    walls = [p.wall_s for p in r.plans]
+    return {
+        "wall_s": wall, "outcome": r.outcome, "terminal_time_s": r.terminal_time_s,
+        "replans": r.replans, "plan_median_s": statistics.median(walls), "plan_max_s": max(walls),
+        "evals_per_plan": statistics.median(p.evaluations for p in r.plans),
+        "evals_per_s": sum(p.evaluations for p in r.plans) / sum(walls),
+        "deadline_hits": sum(p.stop_reason == "max_seconds" for p in r.plans),
+        "realtime_factor": r.replans * m.control_period_s / sum(walls),
+    }
+
+
+def cli_mission(optimizer: str) -> tuple[float, dict]:
+    """The README command, start-up included, in a fresh interpreter."""
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "metaopt", f"+optimizer={optimizer}", "problem=paper",
+             f"hydra.run.dir={d}"], check=True, capture_output=True, cwd=d,
+        )
+        wall = time.perf_counter() - t0
+        return wall, json.loads((Path(d) / "result.json").read_text())
+
+
+def compile_time(cold: bool) -> float:
+    """Seconds for a fresh interpreter to import the kernel and evaluate one batch.
+
+    ``cold`` points numba at an empty cache directory, so the kernel is compiled from scratch.
+    """
+    code = ("import time; t=time.perf_counter(); from problems import catalog; import numpy as np; "
+            "p=catalog.paper_t0(kernel='numba'); p.evaluate(np.zeros((1,p.dim))); "
+            "print(time.perf_counter()-t)")
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory() as d:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = d
+        out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                             text=True, cwd=ROOT)
+    return float(out.stdout.strip())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--write-docs", action="store_true")
+    args = ap.parse_args()
+
+    lines = []
+
+    def emit(s: str = "") -> None:
+        print(s, flush=True)
+        lines.append(s)
+
+    emit(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+         f"{platform.platform()}, Python {platform.python_version()}, numpy {np.__version__}; "
+         f"run on {date.today().isoformat()}, `python benchmarks/bench_realtime.py --repeats "
+         f"{args.repeats}`.")
+    emit()
+    emit("### Objective throughput (paper instance at t = 0, D = 9, 3 threats, one thread)")
+    emit()
+    emit("| batch | numpy (evals/s) | numba (evals/s) | numba / numpy |")
+    emit("|---:|---:|---:|---:|")
+    for batch in (100, 10_000):
+        a = throughput("numpy", batch, args.repeats)
+        b = throughput("numba", batch, args.repeats)
+        emit(f"| {batch:,} | {a:,.0f} | {b:,.0f} | {b / a:.1f}x |")
+    emit()
+    emit("### Paper mission under RHC (Table 1 parameters, seed 0, scenario_seed 0, in process)")
+    emit()
+    emit("| optimizer | outcome | terminal time (s) | replans | evaluations per replan (median) | "
+         "wall per replan: median (s) | max (s) | faster than real time | mission wall (s) |")
+    emit("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name in ("wpa", "iwpa"):
+        r = mission(name)
+        emit(f"| {name} | {r['outcome']} | {r['terminal_time_s']:.1f} | {r['replans']} | "
+             f"{r['evals_per_plan']:,.0f} | {r['plan_median_s']:.3f} | {r['plan_max_s']:.3f} | "
+             f"{r['realtime_factor']:.1f}x | {r['wall_s']:.2f} |")
+    emit()
+    emit("### The README command, start-up included (fresh interpreter, compiled kernel cached)")
+    emit()
+    emit("| command | wall (s) | outcome | terminal time (s) |")
+    emit("|---|---:|---|---:|")
+    for name in ("iwpa", "wpa"):
+        wall, res = cli_mission(name)
+        emit(f"| `python -m metaopt +optimizer={name} problem=paper` | {wall:.2f} | {res['outcome']} | "
+             f"{res['terminal_time_s']:.1f} |")
+    emit()
+    emit("### Kernel start-up in a fresh interpreter (import, then one evaluation)")
+    emit()
+    cold = statistics.median(compile_time(True) for _ in range(3))
+    warm = statistics.median(compile_time(False) for _ in range(3))
+    emit("| numba cache | seconds (median of 3) |")
+    emit("|---|---:|")
+    emit(f"| empty (compiles) | {cold:.2f} |")
+    emit(f"| populated (loads) | {warm:.2f} |")
+    emit()
+    emit("### A real-time deadline per replan (`planner.deadline_s`)")
+    emit()
+    emit("| optimizer | deadline (s) | replans cut short | outcome | terminal time (s) | "
+         "wall per replan: median (s) |")
+    emit("|---|---:|---:|---|---:|---:|")
+    for name, deadline in (("iwpa", 0.05), ("wpa", 0.05)):
+        r = mission(name, deadline)
+        emit(f"| {name} | {deadline} | {r['deadline_hits']} of {r['replans']} | {r['outcome']} | "
+             f"{r['terminal_time_s']:.1f} | {r['plan_median_s']:.3f} |")
+
+    if args.write_docs:
+        text = DOC.read_text() if DOC.exists() else f"# Performance\n\n{BEGIN}\n{END}\n"
+        head, rest = text.split(BEGIN, 1)
+        tail = rest.split(END, 1)[1]
+        DOC.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
+        print(f"wrote {DOC.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
