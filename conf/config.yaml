@@ -7,6 +7,7 @@ defaults:
 seed: 0             # optimizer randomness (one stream per replan is spawned from it)
 scenario_seed: 0    # enemy manoeuvres, independent of the optimizer (common random numbers)
 constraint_rule: feasibility   # feasibility (Deb's rules) | death (the paper's literal +inf)
+resume: false       # skip jobs whose directory already holds a result.json of the same config
 
 budget:             # per replan; null means no limit (the optimizer's own k_max then ends it)
   max_evaluations: null
@@ -23,3 +24,6 @@ output:
 hydra:
   job:
     name: metaopt
+  callbacks:
+    progress:
+      _target_: metaopt.sweep.ProgressCallback

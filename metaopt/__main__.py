@@ -7,11 +7,14 @@ optimizer names checked up front and the rest per job.
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from metaopt.config import register_configs
@@ -26,14 +29,32 @@ def _fail(message: str) -> None:
 
 
 @hydra.main(version_base="1.3", config_path="pkg://" + CONFIG_MODULE, config_name="config")
-def _hydra_main(cfg: DictConfig) -> None:
-    from metaopt.app import build_job, run_job
+def _hydra_main(cfg: DictConfig) -> dict[str, Any]:
+    from metaopt import sweep
+    from metaopt.app import build_job, log, run_job
 
+    hc = HydraConfig.get()
+    out_dir = Path(hc.runtime.output_dir)
+    multirun = hc.mode == RunMode.MULTIRUN
+    digest = sweep.config_hash(cfg)
+    if cfg.resume and sweep.already_done(out_dir, digest):
+        log.info("already done, skipped: %s", out_dir)
+        return {**json.loads((out_dir / "result.json").read_text()), "skipped": True}
     try:
         job = build_job(cfg)
+        job.meta["config_hash"] = digest
+        (out_dir / "error.txt").unlink(missing_ok=True)
+        return run_job(job, out_dir, cfg)
     except ConfigError as e:
-        _fail(str(e))
-    run_job(job, Path(HydraConfig.get().runtime.output_dir), cfg)
+        if not multirun:
+            _fail(str(e))
+        sweep.write_error(out_dir, e)
+        log.error("job failed: %s (see %s)", e, out_dir / "error.txt")
+        raise
+    except Exception as e:
+        sweep.write_error(out_dir, e)
+        log.error("job failed: %s: %s (see %s)", type(e).__name__, e, out_dir / "error.txt")
+        raise
 
 
 def _overrides(argv: list[str]) -> list[str] | None:
@@ -93,6 +114,12 @@ def _prevalidate(overrides: list[str]) -> None:
 
 
 def main() -> None:
+    from metaopt.sweep import load_plugins
+
+    try:
+        load_plugins()
+    except Exception as e:
+        _fail(f"{type(e).__name__}: {e}")
     register_configs()
     argv = sys.argv[1:]
     _check_optimizer_names(argv)

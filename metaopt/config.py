@@ -77,6 +77,7 @@ class MetaoptConfig:
     seed: int = 0
     scenario_seed: int = 0
     constraint_rule: str = "feasibility"
+    resume: bool = False
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
