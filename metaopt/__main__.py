@@ -78,23 +78,28 @@ def _one_line(ex: BaseException) -> str:
 
 
 def _check_optimizer_names(argv: list[str]) -> None:
+    """Name a wrong ``+optimizer=NAME`` in one line, in single runs and sweeps alike."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     from metaopt.registry import available
 
-    try:
-        parsed = OverridesParser.create().parse_overrides([a for a in argv if not a.startswith("-")])
-    except Exception as e:  # a syntax error: Hydra's own message, condensed
-        _fail(_one_line(e))
-    for o in parsed:
-        if o.key_or_group == "optimizer":
-            if o.is_sweep_override():
-                values = list(o.sweep_string_iterator())
-            else:
-                values = [o.get_value_element_as_str()]
-            for v in values:
-                if v not in available():
-                    _fail(f"optimizer={v!r} is not registered; available: {', '.join(available())}")
+    parser = OverridesParser.create()
+    for arg in argv:
+        if arg.startswith("-"):
+            continue
+        try:
+            (o,) = parser.parse_overrides([arg])
+        except Exception:  # a flag's value (--cfg hydra) or a syntax error: Hydra will say
+            continue
+        if o.key_or_group != "optimizer":
+            continue
+        if o.is_sweep_override():
+            values = list(o.sweep_string_iterator())
+        else:
+            values = [o.get_value_element_as_str()]
+        for v in values:
+            if v not in available():
+                _fail(f"optimizer={v!r} is not registered; available: {', '.join(available())}")
 
 
 def _prevalidate(overrides: list[str]) -> None:
