@@ -1,0 +1,15 @@
+site_name: metaopt
+site_description: Fair comparisons of metaheuristics, first on online UAV path planning
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: mkdocs
+nav:
+  - Getting started: index.md
+  - Algorithms as implemented: algorithms.md
+  - Performance: performance.md
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true
