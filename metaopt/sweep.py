@@ -81,15 +81,22 @@ def write_error(out_dir: Path, exc: BaseException) -> None:
 
 
 def _sweep_total(sweep_dir: Path) -> int | None:
-    """Number of jobs of the sweep, from the sweep overrides saved in multirun.yaml."""
+    """Number of jobs of the sweep: the sweeper's params (from an experiment config) overridden by the
+    command line's sweeps, both as saved in multirun.yaml."""
     try:
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
-        task = OmegaConf.load(sweep_dir / "multirun.yaml").hydra.overrides.task
+        hydra_cfg = OmegaConf.load(sweep_dir / "multirun.yaml").hydra
+        params = hydra_cfg.sweeper.get("params") or {}
+        parser = OverridesParser.create()
+        counts: dict[str, int] = {}
+        args = [f"{k}={v}" for k, v in params.items()] + list(hydra_cfg.overrides.task)
+        for o in parser.parse_overrides(args):
+            n = len(list(o.sweep_string_iterator())) if o.is_sweep_override() else 1
+            counts[o.key_or_group] = n
         total = 1
-        for o in OverridesParser.create().parse_overrides(list(task)):
-            if o.is_sweep_override():
-                total *= len(list(o.sweep_string_iterator()))
+        for n in counts.values():
+            total *= n
         return total
     except Exception:  # progress is a convenience; never fail a job over it
         return None
