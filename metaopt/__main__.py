@@ -118,6 +118,18 @@ def _prevalidate(overrides: list[str]) -> None:
         _fail(str(e))
 
 
+def _multirun_optimizer_overrides(argv: list[str]) -> list[str]:
+    """In a sweep, ``optimizer.X=V`` becomes ``++optimizer.X=V``.
+
+    Hydra composes a sweep's master config before any job adds the swept ``+optimizer`` group, so a
+    plain override of one of its keys fails there. ``++`` defers the check to each job, where the
+    structured schema still types the value and :func:`metaopt.make` still rejects an unknown name.
+    """
+    if not any(a in ("-m", "--multirun") for a in argv):
+        return argv
+    return ["++" + a if a.startswith("optimizer.") else a for a in argv]
+
+
 def main() -> None:
     from metaopt.sweep import load_plugins
 
@@ -126,6 +138,7 @@ def main() -> None:
     except Exception as e:
         _fail(f"{type(e).__name__}: {e}")
     register_configs()
+    sys.argv[1:] = _multirun_optimizer_overrides(sys.argv[1:])
     argv = sys.argv[1:]
     _check_optimizer_names(argv)
     plain = _overrides(argv)

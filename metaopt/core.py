@@ -63,7 +63,8 @@ class Budget:
     def __post_init__(self) -> None:
         for name in ("max_evaluations", "max_iterations"):
             v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or int(v) != v or v < 1):
+            integral = isinstance(v, (int, np.integer)) or (isinstance(v, float) and v.is_integer())
+            if v is not None and (isinstance(v, bool) or not integral or v < 1):
                 raise ConfigError(f"{name}={v!r}: must be a positive integer or null")
         if self.max_seconds is not None and not (self.max_seconds > 0):
             raise ConfigError(f"max_seconds={self.max_seconds!r}: must be a positive number or null")
@@ -154,9 +155,12 @@ class Evaluator:
         self.callback = callback
         self.evaluations = 0
         self.iterations = 0
+        # Until the first batch there is no best; the first evaluated point then is, whatever its value
+        # (under the death rule nothing infeasible is ever "better" than anything).
         self.best_x = (self.lower + self.upper) / 2.0
         self.best_objective = math.inf
         self.best_violation = math.inf
+        self._has_best = False
         self._rows: list[tuple[int, int, float, float]] = []
         self._start = time.perf_counter()
 
@@ -191,7 +195,8 @@ class Evaluator:
             v = np.zeros(len(X))
         self.evaluations += len(X)
         i = self.ranking.best(f, v)
-        if self.ranking.better(f[i], v[i], self.best_objective, self.best_violation):
+        if not self._has_best or self.ranking.better(f[i], v[i], self.best_objective, self.best_violation):
+            self._has_best = True
             self.best_x = np.array(X[i], dtype=float)
             self.best_objective, self.best_violation = float(f[i]), float(v[i])
         if truncated:
@@ -219,11 +224,11 @@ class Evaluator:
             raise BudgetExhausted("max_iterations")
 
     def result(self, stop_reason: str, optimizer: str = "") -> OptimizeResult:
-        if self._rows and self._rows[-1][1] != self.evaluations:
+        if not self._rows or self._rows[-1][1] != self.evaluations:
             self._rows.append(
                 (self.iterations, self.evaluations, self.best_objective, self.best_violation)
             )
-        rows = self._rows or [(0, 0, math.inf, math.inf)]
+        rows = self._rows
         it, ev, bo, bv = (np.array(c) for c in zip(*rows, strict=True))
         return OptimizeResult(
             x=self.best_x.copy(),

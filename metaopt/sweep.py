@@ -125,5 +125,6 @@ class ProgressCallback(Callback):
             if res.get("skipped"):
                 what += " (already done, skipped)"
         else:
-            what = f"FAILED: {job_return.return_value}"
+            # return_value re-raises a failed job's exception; the stored one is what to print
+            what = f"FAILED: {job_return._return_value} (see error.txt)"
         print(f"[{count} jobs] #{hc.job.num} {overrides}: {what}", flush=True)

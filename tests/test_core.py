@@ -1,0 +1,530 @@
+"""The optimizer core: Ranking, Budget, Evaluator, the Problem protocol, budgets honoured by the
+built-in optimizers, and the registry (SPEC sections 5, 7, 8)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import metaopt
+from metaopt import Budget, ConfigError, Evaluator, Ranking
+from metaopt.core import BudgetExhausted
+from metaopt.registry import _REGISTRY
+
+# --- problems and a counting proxy -------------------------------------------------------------------
+
+
+class ShiftedSphere:
+    """Unconstrained: ``evaluate`` returns a plain array. Optimum at ``centre`` (inside the box)."""
+
+    def __init__(self, dim: int = 3, centre: float | None = None) -> None:
+        self.dim = dim
+        self.lower = np.full(dim, -5.0)
+        self.upper = np.full(dim, 5.0)
+        self.centre = np.linspace(1.3, -2.1, dim) if centre is None else np.full(dim, centre)
+
+    def evaluate(self, X):
+        return ((np.asarray(X) - self.centre) ** 2).sum(axis=1)
+
+
+class ConstrainedSphere:
+    """Minimise |x - (2, 2, ...)|^2 subject to sum(x) <= 1: the unconstrained optimum is infeasible, so the
+    ranking rule matters. Returns an object with ``objective`` and ``violation``."""
+
+    def __init__(self, dim: int = 2) -> None:
+        self.dim = dim
+        self.lower = np.array([-3.0, -1.0, -2.0, -4.0][:dim])
+        self.upper = np.array([4.0, 2.0, 3.0, 1.0][:dim])
+
+    def evaluate(self, X):
+        X = np.asarray(X)
+        return SimpleNamespace(
+            objective=((X - 2.0) ** 2).sum(axis=1), violation=np.maximum(0.0, X.sum(axis=1) - 1.0)
+        )
+
+
+def _split(out, n):
+    if hasattr(out, "objective"):
+        return np.asarray(out.objective, float), np.asarray(getattr(out, "violation", np.zeros(n)), float)
+    return np.asarray(out, float), np.zeros(n)
+
+
+class CountingProxy:
+    """Counts every row evaluated, records batch sizes, checks the box, and keeps the best row ever
+    evaluated under the rule (computed independently of metaopt.Ranking)."""
+
+    def __init__(self, inner, rule: str = "feasibility", delay_s: float = 0.0) -> None:
+        self.inner = inner
+        self.dim = inner.dim
+        self.lower = np.asarray(inner.lower, float)
+        self.upper = np.asarray(inner.upper, float)
+        self.rule = rule
+        self.delay_s = delay_s
+        self.rows = 0
+        self.batches: list[int] = []
+        self.out_of_box = 0
+        self.best = None  # (x, f, v)
+
+    def _better(self, f, v, bf, bv) -> bool:
+        if self.rule == "death":
+            kf, kbf = (f if v == 0 else math.inf), (bf if bv == 0 else math.inf)
+            return kf < kbf
+        if (v == 0) != (bv == 0):
+            return v == 0
+        if v == 0:
+            return f < bf
+        return v < bv or (v == bv and f < bf)
+
+    def evaluate(self, X):
+        X = np.asarray(X, dtype=float)
+        assert X.ndim == 2 and X.shape[1] == self.dim
+        if self.delay_s:
+            time.sleep(self.delay_s)
+        self.rows += len(X)
+        self.batches.append(len(X))
+        if np.any(X < self.lower) or np.any(X > self.upper):
+            self.out_of_box += 1
+        out = self.inner.evaluate(X)
+        f, v = _split(out, len(X))
+        for i in range(len(X)):
+            if self.best is None or self._better(f[i], v[i], self.best[1], self.best[2]):
+                self.best = (X[i].copy(), float(f[i]), float(v[i]))
+        return out
+
+
+# --- Ranking -------------------------------------------------------------------------------------------
+
+
+def test_feasibility_rules_pairwise():
+    r = Ranking()
+    assert r.rule == "feasibility"
+    # feasible beats infeasible, whatever the objectives
+    assert r.better(100.0, 0.0, 1.0, 0.01)
+    assert not r.better(1.0, 0.01, 100.0, 0.0)
+    # two feasible: by objective
+    assert r.better(1.0, 0.0, 2.0, 0.0)
+    assert not r.better(2.0, 0.0, 1.0, 0.0)
+    # two infeasible: by violation, not by objective
+    assert r.better(100.0, 0.1, 1.0, 0.2)
+    assert not r.better(1.0, 0.2, 100.0, 0.1)
+    # equal violations: the objective breaks the tie
+    assert r.better(1.0, 0.5, 2.0, 0.5)
+    # strict: a candidate is not better than itself
+    assert not r.better(3.0, 0.0, 3.0, 0.0)
+    assert not r.better(3.0, 0.7, 3.0, 0.7)
+
+
+def test_death_rule_pairwise():
+    r = Ranking("death")
+    assert r.better(1e9, 0.0, 1.0, 1e-9)  # feasible beats infeasible
+    assert r.better(1.0, 0.0, 2.0, 0.0)  # feasible by objective
+    # infeasible = +inf: two infeasible are equal, neither is better, whatever the violation
+    assert not r.better(1.0, 0.1, 100.0, 5.0)
+    assert not r.better(100.0, 5.0, 1.0, 0.1)
+    f, _ = r.keys([1.0, 2.0, 3.0], [0.0, 0.5, 1e-12])
+    assert f[0] == 1.0 and np.all(np.isinf(f[1:]))
+
+
+def test_elementwise_better():
+    r = Ranking()
+    out = r.better(np.array([1.0, 5.0, 2.0]), np.array([0.0, 0.0, 0.3]), np.array([2.0, 1.0, 1.0]),
+                   np.array([0.0, 0.0, 0.4]))
+    assert out.tolist() == [True, False, True]
+
+
+F = np.array([3.0, 1.0, 2.0, 0.0, 5.0])
+V = np.array([0.0, 0.0, 0.0, 0.5, 0.2])
+
+
+def test_order_and_best_feasibility():
+    r = Ranking("feasibility")
+    assert r.order(F, V).tolist() == [1, 2, 0, 4, 3]
+    assert r.best(F, V) == 1
+    # no feasible candidate: the smallest violation wins, the objective breaks ties
+    assert r.best([0.0, 9.0, 3.0], [0.3, 0.1, 0.1]) == 2
+    # first among equals
+    assert r.best([2.0, 1.0, 1.0], [0.0, 0.0, 0.0]) == 1
+
+
+def test_order_and_best_death():
+    r = Ranking("death")
+    # feasible by objective, then the infeasible ones all equal, in their original order (stable)
+    assert r.order(F, V).tolist() == [1, 2, 0, 3, 4]
+    assert r.best(F, V) == 1
+    assert r.best([0.0, 9.0, 3.0], [0.3, 0.1, 0.1]) == 0  # all infeasible: the first
+
+
+def test_best_per_row():
+    f = np.array([[3.0, 1.0, 2.0], [0.0, 5.0, 4.0], [7.0, 7.0, 7.0]])
+    v = np.array([[0.0, 0.0, 0.1], [0.5, 0.2, 0.2], [0.0, 0.0, 0.0]])
+    assert Ranking("feasibility").best_per_row(f, v).tolist() == [1, 2, 0]
+    assert Ranking("death").best_per_row(f, v).tolist() == [1, 0, 0]
+
+
+def test_unknown_rule():
+    with pytest.raises(ValueError, match="'nope'"):
+        Ranking("nope")
+    with pytest.raises(ConfigError, match="'nope'"):
+        metaopt.make("wpa", constraint_rule="nope")
+
+
+# --- Budget --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"max_evaluations": 0},
+        {"max_evaluations": -5},
+        {"max_evaluations": 2.5},
+        {"max_evaluations": True},
+        {"max_evaluations": "10"},
+        {"max_iterations": 0},
+        {"max_iterations": -1},
+        {"max_iterations": 1.5},
+        {"max_seconds": 0},
+        {"max_seconds": -1.0},
+        {"max_seconds": float("nan")},
+    ],
+    ids=repr,
+)
+def test_bad_budget_raises_config_error(kwargs):
+    (name, value), = kwargs.items()
+    with pytest.raises(ConfigError) as info:
+        Budget(**kwargs)
+    msg = str(info.value)
+    assert "\n" not in msg and name in msg
+
+
+@pytest.mark.parametrize("value", [float("inf"), float("nan")], ids=repr)
+@pytest.mark.parametrize("name", ["max_evaluations", "max_iterations"])
+def test_non_finite_count_budget_raises_config_error(name, value):
+    """``max_evaluations=math.inf`` (a natural way to say "no limit") must be a ConfigError naming the
+    value, like every other bad budget, not a bare OverflowError/ValueError from ``int()``."""
+    with pytest.raises(ConfigError, match=name):
+        Budget(**{name: value})
+
+
+def test_good_budget():
+    b = Budget(max_evaluations=10, max_iterations=3.0, max_seconds=0.5)
+    assert (b.max_evaluations, b.max_iterations, b.max_seconds) == (10, 3.0, 0.5)
+    assert Budget() == Budget(None, None, None)
+
+
+# --- Evaluator -----------------------------------------------------------------------------------------
+
+
+def test_evaluator_truncates_the_batch_that_overruns():
+    proxy = CountingProxy(ShiftedSphere(2))
+    ev = Evaluator(proxy, Budget(max_evaluations=5), Ranking())
+    X = np.zeros((3, 2))
+    f, v = ev(X)
+    assert f.shape == v.shape == (3,) and np.all(v == 0)
+    with pytest.raises(BudgetExhausted) as info:
+        ev(np.ones((3, 2)))
+    assert info.value.reason == "max_evaluations"
+    assert proxy.batches == [3, 2] and ev.evaluations == 5
+    with pytest.raises(BudgetExhausted):
+        ev(np.ones((1, 2)))
+    assert proxy.rows == 5  # nothing more was evaluated
+
+
+def test_evaluator_keeps_the_best_ever_and_records_history():
+    ev = Evaluator(ConstrainedSphere(2), Budget(), Ranking())
+    ev(np.array([[3.0, 2.0], [2.0, 2.0]]))  # both infeasible, violation 4 and 3
+    assert ev.best_x.tolist() == [2.0, 2.0] and ev.best_violation == 3.0
+    ev.end_iteration()
+    ev(np.array([[0.0, 0.0], [1.0, 1.0]]))  # feasible (f=8) and infeasible with a smaller f
+    assert ev.best_x.tolist() == [0.0, 0.0] and ev.best_violation == 0.0 and ev.best_objective == 8.0
+    ev.end_iteration()
+    ev(np.array([[-1.0, -1.0]]))  # feasible but worse: no change
+    assert ev.best_x.tolist() == [0.0, 0.0]
+    res = ev.result("completed", "x")
+    assert res.evaluations == 5 and res.iterations == 2 and res.feasible
+    assert res.history.iteration.tolist() == [1, 2, 2]
+    assert res.history.evaluations.tolist() == [2, 4, 5]
+    assert res.history.best_violation.tolist() == [3.0, 0.0, 0.0]
+
+
+def test_evaluator_box_helpers():
+    p = ConstrainedSphere(3)
+    ev = Evaluator(p, Budget(), Ranking())
+    U = ev.uniform(np.random.default_rng(0), 1000)
+    assert U.shape == (1000, 3)
+    assert np.all(U >= p.lower) and np.all(U <= p.upper)
+    # spread over the whole box, not a corner of it
+    assert np.all(U.min(axis=0) < p.lower + 0.05 * (p.upper - p.lower))
+    assert np.all(U.max(axis=0) > p.upper - 0.05 * (p.upper - p.lower))
+    X = np.array([[-10.0, 0.0, 10.0]])
+    assert ev.clip(X).tolist() == [[-3.0, 0.0, 3.0]]
+
+
+def test_evaluator_max_seconds_checked_before_a_batch():
+    proxy = CountingProxy(ShiftedSphere(2))
+    ev = Evaluator(proxy, Budget(max_seconds=0.05), Ranking())
+    ev(np.zeros((2, 2)))
+    time.sleep(0.06)
+    with pytest.raises(BudgetExhausted) as info:
+        ev(np.zeros((2, 2)))
+    assert info.value.reason == "max_seconds" and proxy.rows == 2
+
+
+@pytest.mark.parametrize(
+    "lower, upper", [([0.0, 1.0], [1.0, 0.0]), ([0.0, -np.inf], [1.0, 1.0]), ([0.0, 0.0], [np.nan, 1.0])]
+)
+def test_bad_bounds(lower, upper):
+    p = SimpleNamespace(dim=2, lower=np.array(lower), upper=np.array(upper), evaluate=lambda X: X[:, 0])
+    with pytest.raises(ConfigError):
+        metaopt.make("wpa", pack_size=5).minimize(p, Budget(max_iterations=1), 0)
+
+
+# --- the Problem protocol and batches ------------------------------------------------------------------
+
+
+def test_structural_problem_protocol():
+    """No subclassing: any object with dim/lower/upper/evaluate; scalar bounds broadcast."""
+    assert isinstance(ShiftedSphere(2), metaopt.Problem)
+    assert isinstance(ConstrainedSphere(2), metaopt.Problem)
+    p = SimpleNamespace(dim=3, lower=-2.0, upper=2.0, evaluate=lambda X: np.abs(X - 1.0).sum(axis=1))
+    res = metaopt.make("iwpa", pack_size=20).minimize(p, Budget(max_iterations=20), 0)
+    assert res.x.shape == (3,) and res.feasible and res.violation == 0.0
+    assert np.all(np.abs(res.x) <= 2.0)
+    assert res.objective == pytest.approx(np.abs(res.x - 1.0).sum())
+    assert res.objective < 0.5
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+def test_optimizers_evaluate_whole_batches(name):
+    """Every call is a batch: with 100 wolves (about 20-25 scouts, h >= 10) no call is a single row."""
+    proxy = CountingProxy(ShiftedSphere(4))
+    metaopt.make(name).minimize(proxy, Budget(max_iterations=10), 0)
+    assert proxy.batches[0] == 100  # the initial pack, one batch
+    assert min(proxy.batches) > 1
+    assert sum(proxy.batches) == proxy.rows
+
+
+# --- budgets honoured exactly by the optimizers --------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+@pytest.mark.parametrize("max_evaluations", [1, 99, 100, 101, 12345])
+def test_max_evaluations_exact(name, max_evaluations):
+    proxy = CountingProxy(ConstrainedSphere(2))
+    res = metaopt.make(name).minimize(proxy, Budget(max_evaluations=max_evaluations), 0)
+    assert proxy.rows == max_evaluations
+    assert res.evaluations == max_evaluations
+    assert res.stop_reason == "max_evaluations"
+    # the result is the best point ever evaluated
+    bx, bf, bv = proxy.best
+    assert np.array_equal(res.x, bx) and res.objective == bf and res.violation == bv
+    assert res.feasible == (bv == 0.0)
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+@pytest.mark.parametrize("max_evaluations", [1, 99, 101, 12345])
+def test_history_ends_at_the_final_evaluation(name, max_evaluations):
+    """The best-so-far trace ends where the run ended (final count, final best), also when the budget
+    runs out inside the initial pack (1 or 99 evaluations with 100 wolves)."""
+    res = metaopt.make(name).minimize(ConstrainedSphere(2), Budget(max_evaluations=max_evaluations), 0)
+    assert res.evaluations == max_evaluations
+    assert res.history.evaluations[-1] == max_evaluations
+    assert res.history.best_objective[-1] == res.objective
+    assert res.history.best_violation[-1] == res.violation
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+@pytest.mark.parametrize("max_iterations", [1, 3, 7])
+def test_max_iterations_exact(name, max_iterations):
+    proxy = CountingProxy(ConstrainedSphere(2))
+    seen = []
+    res = metaopt.make(name, pack_size=30).minimize(
+        proxy, Budget(max_iterations=max_iterations), 0, callback=lambda p: seen.append(p.iteration)
+    )
+    assert res.iterations == max_iterations and res.stop_reason == "max_iterations"
+    assert seen == list(range(1, max_iterations + 1))
+    assert res.history.iteration.tolist() == list(range(max_iterations + 1))
+    assert res.evaluations == proxy.rows == res.history.evaluations[-1]
+    assert np.all(np.diff(res.history.evaluations) > 0)
+    assert np.array_equal(res.x, proxy.best[0])
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+def test_algorithm_end_is_completed(name):
+    proxy = CountingProxy(ShiftedSphere(2))
+    res = metaopt.make(name, pack_size=10, max_iterations=4).minimize(proxy, None, 0)
+    assert res.stop_reason == "completed" and res.iterations == 4
+    assert res.evaluations == proxy.rows
+    assert np.array_equal(res.x, proxy.best[0])
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+def test_max_seconds_returns_best_so_far(name):
+    proxy = CountingProxy(ConstrainedSphere(2), delay_s=0.002)
+    t0 = time.perf_counter()
+    res = metaopt.make(name, pack_size=20).minimize(proxy, Budget(max_seconds=0.25), 0)
+    elapsed = time.perf_counter() - t0
+    assert res.stop_reason == "max_seconds"
+    assert 0.25 <= res.wall_time_s and elapsed < 2.0
+    assert res.iterations < 200 and res.evaluations > 20  # stopped by the clock, not by the algorithm
+    assert res.evaluations == proxy.rows
+    bx, bf, bv = proxy.best
+    assert np.array_equal(res.x, bx) and res.objective == bf and res.violation == bv
+
+
+def test_callback_can_stop():
+    res = metaopt.make("wpa", pack_size=10).minimize(
+        ShiftedSphere(2), None, 0, callback=lambda p: p.iteration >= 2
+    )
+    assert res.stop_reason == "callback" and res.iterations == 2
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+def test_best_ever_under_death_rule(name):
+    """Death rule: the result is still the best point evaluated under that rule."""
+    proxy = CountingProxy(ConstrainedSphere(2), rule="death")
+    res = metaopt.make(name, pack_size=20, constraint_rule="death").minimize(proxy, Budget(max_iterations=5), 0)
+    bx, bf, bv = proxy.best
+    assert bv == 0.0  # random points in this box are often feasible
+    assert np.array_equal(res.x, bx) and res.objective == bf and res.feasible
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+def test_death_rule_without_feasible_point_returns_an_evaluated_point(name):
+    """Nothing feasible found: every candidate is worth +inf, but x must still be a point the optimizer
+    evaluated (with its real objective and violation), not the never-evaluated centre of the box."""
+
+    class NeverFeasible:
+        dim = 2
+        lower = np.array([0.0, 0.0])
+        upper = np.array([1.0, 2.0])
+
+        def __init__(self):
+            self.seen = []
+
+        def evaluate(self, X):
+            self.seen.append(np.array(X))
+            return SimpleNamespace(objective=X.sum(axis=1), violation=1.0 + X[:, 0])
+
+    p = NeverFeasible()
+    res = metaopt.make(name, pack_size=10, constraint_rule="death").minimize(p, Budget(max_evaluations=50), 0)
+    assert not res.feasible
+    evaluated = np.vstack(p.seen)
+    assert np.any(np.all(evaluated == res.x, axis=1)), f"x={res.x} was never evaluated"
+    assert math.isfinite(res.violation) and res.violation == pytest.approx(1.0 + res.x[0])
+
+
+# --- registry ------------------------------------------------------------------------------------------
+
+
+def test_available_lists_builtins():
+    names = metaopt.available()
+    assert "wpa" in names and "iwpa" in names and names == sorted(names)
+    assert metaopt.optimizer_class("wpa").name == "wpa"
+    assert isinstance(metaopt.make("iwpa"), metaopt.optimizer_class("wpa"))
+
+
+def test_make_passes_parameters():
+    o = metaopt.make("wpa", pack_size=17, direction_mode="random")
+    assert o.pack_size == 17 and o.direction_mode == "random" and o.max_iterations == 200
+    assert o.params()["pack_size"] == 17
+    assert metaopt.make("wpa", **o.params()) == o
+
+
+def _one_line_config_error(fn, *needles):
+    with pytest.raises(ConfigError) as info:
+        fn()
+    msg = str(info.value)
+    assert "\n" not in msg
+    for n in needles:
+        assert n in msg, msg
+    return msg
+
+
+def test_make_unknown_name():
+    msg = _one_line_config_error(lambda: metaopt.make("wpx"), "'wpx'")
+    assert "wpa" in msg and "iwpa" in msg  # lists what is available
+
+
+def test_make_unknown_parameter():
+    _one_line_config_error(lambda: metaopt.make("wpa", pack_sise=10), "'pack_sise'")
+
+
+@pytest.mark.parametrize(
+    "params, needle",
+    [
+        ({"pack_size": -3}, "pack_size=-3"),
+        ({"pack_size": 2}, "pack_size=2"),
+        ({"pack_size": 10.5}, "pack_size=10.5"),
+        ({"direction_mode": "x"}, "direction_mode='x'"),
+        ({"direction_phase_form": "both"}, "direction_phase_form='both'"),
+        ({"wander_directions": 0}, "wander_directions=0"),
+        ({"max_iterations": 0}, "max_iterations=0"),
+        ({"step_factor": 0.0}, "step_factor=0.0"),
+        ({"scout_factor": -1.0}, "scout_factor=-1.0"),
+        ({"max_summons": -1}, "max_summons=-1"),
+    ],
+)
+@pytest.mark.parametrize("name", ["wpa", "iwpa"])
+def test_make_bad_values(name, params, needle):
+    _one_line_config_error(lambda: metaopt.make(name, **params), needle)
+
+
+@pytest.fixture
+def random_search():
+    """A user optimizer registered for one test, removed afterwards."""
+
+    @metaopt.register("test_random_search")
+    @dataclass(kw_only=True)
+    class RandomSearch(metaopt.Optimizer):
+        batch: int = 10
+
+        def _search(self, ev, rng):
+            while True:
+                ev(ev.uniform(rng, self.batch))
+                ev.end_iteration()
+
+    try:
+        yield RandomSearch
+    finally:
+        _REGISTRY.pop("test_random_search", None)
+
+
+def test_user_optimizer_registers_and_honours_budgets(random_search):
+    assert "test_random_search" in metaopt.available()
+    o = metaopt.make("test_random_search", batch=7)
+    assert isinstance(o, random_search) and o.batch == 7 and o.name == "test_random_search"
+
+    proxy = CountingProxy(ConstrainedSphere(2))
+    res = o.minimize(proxy, Budget(max_evaluations=25), 1)
+    assert res.evaluations == proxy.rows == 25 and proxy.batches == [7, 7, 7, 4]
+    assert res.stop_reason == "max_evaluations" and res.optimizer == "test_random_search"
+    assert np.array_equal(res.x, proxy.best[0])
+
+    res = o.minimize(ShiftedSphere(2), Budget(max_iterations=3), 1)
+    assert res.iterations == 3 and res.evaluations == 21 and res.stop_reason == "max_iterations"
+
+    res = o.minimize(ShiftedSphere(2), Budget(max_seconds=0.05), 1)
+    assert res.stop_reason == "max_seconds"
+
+    _one_line_config_error(lambda: metaopt.make("test_random_search", pack_size=3), "'pack_size'")
+
+
+def test_register_rejects_non_optimizers():
+    with pytest.raises(TypeError):
+
+        @metaopt.register("test_not_an_optimizer")
+        class Plain:
+            pass
+
+    assert "test_not_an_optimizer" not in metaopt.available()
+    with pytest.raises(ValueError, match="'wpa'"):
+
+        @metaopt.register("wpa")
+        @dataclass(kw_only=True)
+        class Impostor(metaopt.Optimizer):
+            pass
