@@ -1,0 +1,146 @@
+"""Sweeps end to end: progress lines, resume, a failing job, user plugins, launchers, experiments."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+SMALL = ["budget.max_iterations=1", "optimizer.pack_size=10", "problem.max_time_s=2"]
+
+PLUGIN = textwrap.dedent(
+    """
+    from dataclasses import dataclass
+
+    import metaopt
+
+
+    @metaopt.register("plugin_random")
+    @dataclass(kw_only=True)
+    class PluginRandom(metaopt.Optimizer):
+        pack_size: int = 10
+
+        def _search(self, ev, rng):
+            while True:
+                ev(ev.uniform(rng, self.pack_size))
+                ev.end_iteration()
+
+
+    @metaopt.register("plugin_broken")
+    @dataclass(kw_only=True)
+    class PluginBroken(metaopt.Optimizer):
+        pack_size: int = 10
+
+        def _search(self, ev, rng):
+            raise RuntimeError("this optimizer always fails")
+    """
+)
+
+
+def run(args: list[str], cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "metaopt", *args], cwd=cwd, capture_output=True,
+                          text=True, env={**os.environ, **(env or {})}, timeout=300)
+
+
+def results(sweep: Path) -> dict[str, dict]:
+    return {p.parent.name: json.loads(p.read_text()) for p in sweep.glob("*/result.json")}
+
+
+def test_progress_lines_and_resume(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    args = ["-m", "+optimizer=wpa,iwpa", "seed=0,1", *SMALL, f"hydra.sweep.dir={sweep}"]
+    first = run(args, tmp_path)
+    assert first.returncode == 0, first.stderr
+    lines = [ln for ln in first.stdout.splitlines() if " jobs] #" in ln]
+    assert [ln.split("]")[0] for ln in lines] == ["[1/4 jobs", "[2/4 jobs", "[3/4 jobs", "[4/4 jobs"]
+    assert all("timeout at t=2.0 s" in ln for ln in lines)
+    before = results(sweep)
+    assert len(before) == 4
+
+    # Lose one job's result, as an interrupted sweep would; resume reruns only that one.
+    (sweep / "2" / "result.json").unlink()
+    stamps = {k: (sweep / k / "result.json").stat().st_mtime_ns for k in before if k != "2"}
+    second = run([*args, "resume=true"], tmp_path)
+    assert second.returncode == 0, second.stderr
+    skipped = [ln for ln in second.stdout.splitlines() if "(already done, skipped)" in ln]
+    assert len(skipped) == 3
+    assert {k: (sweep / k / "result.json").stat().st_mtime_ns for k in stamps} == stamps
+    after = results(sweep)
+    assert after["2"]["evaluations"] == before["2"]["evaluations"]
+    assert after["2"]["terminal_time_s"] == before["2"]["terminal_time_s"]
+
+
+def test_resume_reruns_a_job_whose_config_changed(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    base = ["+optimizer=wpa", *SMALL, f"hydra.run.dir={out}"]
+    assert run(base, tmp_path).returncode == 0
+    first = json.loads((out / "result.json").read_text())
+    changed = run([*base, "seed=5", "resume=true"], tmp_path)
+    assert changed.returncode == 0, changed.stderr
+    second = json.loads((out / "result.json").read_text())
+    assert second["seed"] == 5 and second["config_hash"] != first["config_hash"]
+
+
+def test_failing_job_leaves_error_file_and_keeps_the_others(tmp_path: Path) -> None:
+    plugin = tmp_path / "my_plugins.py"
+    plugin.write_text(PLUGIN)
+    sweep = tmp_path / "sweep"
+    proc = run(["-m", "+optimizer=plugin_random,plugin_broken", "budget.max_iterations=2",
+                "problem.max_time_s=2", f"hydra.sweep.dir={sweep}"], tmp_path,
+               env={"METAOPT_PLUGINS": str(plugin)})
+    assert proc.returncode != 0  # the sweep reports the failure
+    assert json.loads((sweep / "0" / "result.json").read_text())["outcome"] == "timeout"
+    error = (sweep / "1" / "error.txt").read_text()
+    assert error.splitlines()[0] == "RuntimeError: this optimizer always fails"
+    assert not (sweep / "1" / "result.json").exists()
+    assert "FAILED: this optimizer always fails" in proc.stdout
+
+
+def test_plugin_optimizer_runs_and_is_validated(tmp_path: Path) -> None:
+    plugin = tmp_path / "my_plugins.py"
+    plugin.write_text(PLUGIN)
+    env = {"METAOPT_PLUGINS": str(plugin)}
+    ok = run(["+optimizer=plugin_random", "budget.max_evaluations=35", "problem=paper_t0",
+              f"hydra.run.dir={tmp_path / 'run'}"], tmp_path, env)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads((tmp_path / "run" / "result.json").read_text())["evaluations"] == 35
+    bad = run(["+optimizer=plugin_random", "optimizer.pack_size=abc",
+               f"hydra.run.dir={tmp_path / 'bad'}"], tmp_path, env)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "pack_size=abc" in bad.stderr and not (tmp_path / "bad").exists()
+    missing = run(["+optimizer=wpa"], tmp_path, {"METAOPT_PLUGINS": str(tmp_path / "nope.py")})
+    assert missing.returncode == 2 and "nope.py" in missing.stderr
+
+
+@pytest.mark.parametrize("launcher", ["submitit_local", "parallel"])
+def test_launchers(tmp_path: Path, launcher: str) -> None:
+    sweep = tmp_path / "sweep"
+    proc = run(["-m", "+optimizer=wpa,iwpa", *SMALL, f"hydra/launcher={launcher}",
+                f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    res = results(sweep)
+    assert sorted(r["optimizer"] for r in res.values()) == ["iwpa", "wpa"]
+
+
+def test_ablation_experiment_config(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    proc = run(["-m", "+experiment=ablation", "seed=0", "budget.max_iterations=1", "problem.max_time_s=1",
+                f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    flags = sorted((r["optimizer_params"]["step_phase"], r["optimizer_params"]["direction_phase"])
+                   for r in results(sweep).values())
+    assert flags == [(False, False), (False, True), (True, False), (True, True)]
+    # both factors off is WPA: the same plan as wpa with the same seed
+    wpa = run(["+optimizer=wpa", "seed=0", "budget.max_iterations=1", "problem.max_time_s=1",
+               f"hydra.run.dir={tmp_path / 'wpa'}"], tmp_path)
+    assert wpa.returncode == 0, wpa.stderr
+    ref = json.loads((tmp_path / "wpa" / "result.json").read_text())
+    off = next(r for r in results(sweep).values()
+               if not r["optimizer_params"]["step_phase"] and not r["optimizer_params"]["direction_phase"])
+    assert off["first_plan"] == {**ref["first_plan"], "wall_s": off["first_plan"]["wall_s"]}
+    assert off["terminal_time_s"] == ref["terminal_time_s"]
