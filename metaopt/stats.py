@@ -1,0 +1,279 @@
+"""Statistics for comparing optimizers over seeds: pure functions on numbers, no file or figure code.
+
+Where scipy has the test (Wilcoxon signed-rank, Friedman) it is called; what scipy lacks is written here:
+the Wilson score interval, Holm's step-down correction, the matched-pairs rank-biserial correlation,
+average ranks, quantiles that tolerate ``+inf`` (an infeasible or failed run ranked worst), best-so-far
+step interpolation and runtime ECDFs in the style of COCO.
+
+Conventions: smaller is better for every metric passed to the tests; ``+inf`` stands for "worst"
+(infeasible plan, mission not achieved) and is handled by rank-based methods exactly; ``nan`` means
+"missing" and is dropped.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats as _st
+
+__all__ = [
+    "FriedmanResult",
+    "PairedTest",
+    "average_ranks",
+    "friedman",
+    "holm",
+    "median_iqr",
+    "paired_differences",
+    "quantile",
+    "rank_biserial",
+    "runtime_ecdf",
+    "signed_rank_safe",
+    "step_interp",
+    "wilcoxon_paired",
+    "wilson_interval",
+]
+
+
+def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval ``(low, high)`` for a binomial proportion ``k / n``.
+
+    ``p = k/n``, ``z`` the two-sided normal quantile; the interval is
+    ``(p + z^2/(2n) -/+ z sqrt(p(1-p)/n + z^2/(4n^2))) / (1 + z^2/n)``. Unlike the Wald interval it stays
+    inside ``[0, 1]`` and is not degenerate at ``k = 0`` or ``k = n``. ``n = 0`` gives ``(nan, nan)``.
+    """
+    if n < 0 or k < 0 or k > n:
+        raise ValueError(f"wilson_interval: need 0 <= k <= n, got k={k}, n={n}")
+    if n == 0:
+        return (math.nan, math.nan)
+    z = float(_st.norm.ppf(0.5 + confidence / 2.0))
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = p + z * z / (2 * n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    lo, hi = (centre - half) / denom, (centre + half) / denom
+    # Exact endpoints at the boundaries (rounding would otherwise give e.g. -1e-17).
+    return (0.0 if k == 0 else max(0.0, lo), 1.0 if k == n else min(1.0, hi))
+
+
+def holm(pvalues: ArrayLike) -> NDArray[np.float64]:
+    """Holm's step-down adjusted p-values, same shape as ``pvalues`` (1-D).
+
+    Sorted ascending ``p_(1) <= ... <= p_(m)``: ``adj_(i) = max_{j <= i} min(1, (m - j + 1) p_(j))``.
+    ``nan`` entries (tests that could not be done) are not part of the family and stay ``nan``.
+    """
+    p = np.asarray(pvalues, dtype=float).ravel()
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(~np.isnan(p))
+    m = ok.size
+    if m == 0:
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    running = 0.0
+    for i, idx in enumerate(order):
+        running = max(running, min(1.0, (m - i) * p[idx]))
+        out[idx] = running
+    return out
+
+
+def signed_rank_safe(d: ArrayLike) -> NDArray[np.float64]:
+    """Differences with ``+-inf`` replaced by finite values of the same sign that keep every rank of
+    ``|d|`` (shape as ``d``, ``nan`` dropped).
+
+    Signed-rank statistics depend only on the signs and the ranks of ``|d|``, so replacing ``+-inf`` by
+    ``+-(2 max|finite d| + 1)`` (all infinities tie with each other, above every finite value) changes
+    nothing in the test and keeps scipy's arithmetic finite.
+    """
+    a = np.asarray(d, dtype=float).ravel()
+    a = a[~np.isnan(a)]
+    fin = np.isfinite(a)
+    big = 2.0 * (float(np.max(np.abs(a[fin]))) if fin.any() else 0.0) + 1.0
+    return np.where(fin, a, np.sign(a) * big)
+
+
+def paired_differences(x: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
+    """``x - y`` for paired samples (1-D, same length), with ``inf - inf`` taken as 0 (both runs were
+    worst: a tie) and pairs with a ``nan`` dropped."""
+    a = np.asarray(x, dtype=float).ravel()
+    b = np.asarray(y, dtype=float).ravel()
+    if a.shape != b.shape:
+        raise ValueError(f"paired samples differ in length: {a.size} and {b.size}")
+    keep = ~(np.isnan(a) | np.isnan(b))
+    a, b = a[keep], b[keep]
+    both_inf = np.isinf(a) & np.isinf(b) & (np.sign(a) == np.sign(b))
+    with np.errstate(invalid="ignore"):
+        d = np.where(both_inf, 0.0, a - b)
+    return d
+
+
+def rank_biserial(x: ArrayLike, y: ArrayLike) -> float:
+    """Matched-pairs rank-biserial correlation of ``d = x - y`` (Kerby 2014), in ``[-1, 1]``.
+
+    Zero differences are dropped (as in the Wilcoxon 'wilcox' zero method), the rest ranked by ``|d|``
+    with ties averaged; ``r = (R+ - R-) / (R+ + R-)``, ``R+`` the rank sum of positive differences.
+    ``r > 0``: ``x`` tends to be larger than ``y``. ``nan`` when no nonzero difference is left.
+    """
+    d = signed_rank_safe(paired_differences(x, y))
+    d = d[d != 0]
+    if d.size == 0:
+        return math.nan
+    r = _st.rankdata(np.abs(d))
+    rp, rm = float(r[d > 0].sum()), float(r[d < 0].sum())
+    return (rp - rm) / (rp + rm)
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    """Result of :func:`wilcoxon_paired`. ``statistic``/``pvalue``/``effect`` are ``nan`` when the test is
+    not defined, and ``note`` says why ("n < 2", "all differences zero")."""
+
+    n_pairs: int          # pairs with both values present
+    n_nonzero: int        # pairs with a nonzero difference (those the test uses)
+    statistic: float      # scipy's statistic: min(R+, R-) for the two-sided test
+    pvalue: float         # two-sided
+    effect: float         # matched-pairs rank-biserial r of x - y
+    median_diff: float    # median of x - y over all pairs (inf when more than half of them are +inf)
+    note: str = ""
+
+    @property
+    def defined(self) -> bool:
+        return not math.isnan(self.pvalue)
+
+
+def wilcoxon_paired(x: ArrayLike, y: ArrayLike) -> PairedTest:
+    """Two-sided Wilcoxon signed-rank test of paired samples ``x``, ``y`` (1-D, same length).
+
+    scipy.stats.wilcoxon with ``zero_method='wilcox'`` (zero differences dropped) and ``method='auto'``
+    (exact null distribution for small samples without ties, normal approximation otherwise). Infinite
+    values (worst outcomes) are handled through :func:`signed_rank_safe`, exact for a rank test. Fewer than
+    two pairs, or no nonzero difference, give an undefined result instead of an exception.
+    """
+    d_all = paired_differences(x, y)
+    n = int(d_all.size)
+    d = signed_rank_safe(d_all)
+    nz = int(np.count_nonzero(d))
+    med = quantile(d_all, 0.5) if n else math.nan
+    if n < 2:
+        return PairedTest(n, nz, math.nan, math.nan, math.nan, med, "n < 2")
+    if nz == 0:
+        return PairedTest(n, 0, math.nan, math.nan, math.nan, med, "all differences zero")
+    with warnings.catch_warnings():
+        # scipy warns on ties/zeros when it falls back to the normal approximation; that is expected.
+        warnings.simplefilter("ignore")
+        res = _st.wilcoxon(d, zero_method="wilcox", method="auto")
+    return PairedTest(n, nz, float(res.statistic), float(res.pvalue), rank_biserial(x, y), med)
+
+
+def average_ranks(values: ArrayLike) -> NDArray[np.float64]:
+    """Mean rank of every column of a ``(blocks, arms)`` matrix, ranking within each row (block).
+
+    Rank 1 is the smallest (best) value; ties get the average of the ranks they span; ``+inf`` ranks last.
+    Shape ``(arms,)``. Rows containing ``nan`` must be removed by the caller.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 2:
+        raise ValueError(f"average_ranks: need a (blocks, arms) matrix, got shape {v.shape}")
+    if v.shape[0] == 0:
+        return np.full(v.shape[1], np.nan)
+    if np.isnan(v).any():
+        raise ValueError("average_ranks: the matrix contains nan; keep only complete blocks")
+    return _st.rankdata(v, axis=1).mean(axis=0)
+
+
+@dataclass(frozen=True)
+class FriedmanResult:
+    """Result of :func:`friedman`: ``statistic``/``pvalue`` ``nan`` (with ``note``) when undefined."""
+
+    n_blocks: int
+    n_arms: int
+    statistic: float
+    pvalue: float
+    mean_ranks: NDArray[np.float64]
+    note: str = ""
+
+
+def friedman(values: ArrayLike) -> FriedmanResult:
+    """Friedman test on a complete ``(blocks, arms)`` matrix (smaller is better for the ranks).
+
+    scipy.stats.friedmanchisquare (chi-square approximation, tie-corrected) on the columns, plus
+    :func:`average_ranks`. Undefined (``nan`` with a note) for fewer than 3 arms (scipy's requirement;
+    with two arms use the Wilcoxon test), fewer than 2 blocks, or when every block is one big tie.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 2:
+        raise ValueError(f"friedman: need a (blocks, arms) matrix, got shape {v.shape}")
+    n, k = v.shape
+    ranks = average_ranks(v) if n else np.full(k, np.nan)
+    if k < 3:
+        return FriedmanResult(n, k, math.nan, math.nan, ranks, "needs >= 3 arms")
+    if n < 2:
+        return FriedmanResult(n, k, math.nan, math.nan, ranks, "needs >= 2 complete blocks")
+    # Ranks are what the test uses; ranking first turns +inf into a finite rank.
+    r = _st.rankdata(v, axis=1)
+    if np.all(r == r[:, :1]):
+        return FriedmanResult(n, k, math.nan, math.nan, ranks, "every block is a tie")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = _st.friedmanchisquare(*r.T)
+    return FriedmanResult(n, k, float(res.statistic), float(res.pvalue), ranks)
+
+
+def quantile(values: ArrayLike, q: float) -> float:
+    """The ``q`` quantile of ``values`` (``nan`` dropped) by linear interpolation between order statistics
+    (numpy's default, Hyndman-Fan type 7), allowing ``+inf``: where the interpolation touches an
+    infinite order statistic the result is ``inf``. Empty input gives ``nan``."""
+    v = np.sort(np.asarray(values, dtype=float).ravel())
+    v = v[~np.isnan(v)]
+    if v.size == 0:
+        return math.nan
+    h = (v.size - 1) * q
+    lo = int(math.floor(h))
+    hi = min(lo + 1, v.size - 1)
+    frac = h - lo
+    if frac == 0 or v[lo] == v[hi]:
+        return float(v[lo])
+    if np.isinf(v[lo]) or np.isinf(v[hi]):
+        return float(v[hi]) if np.isinf(v[hi]) else float(v[lo])
+    return float(v[lo] + frac * (v[hi] - v[lo]))
+
+
+def median_iqr(values: ArrayLike) -> tuple[float, float, float]:
+    """``(median, q25, q75)`` of ``values`` with :func:`quantile` (``nan`` dropped, ``+inf`` allowed)."""
+    return (quantile(values, 0.5), quantile(values, 0.25), quantile(values, 0.75))
+
+
+def step_interp(x: ArrayLike, y: ArrayLike, grid: ArrayLike) -> NDArray[np.float64]:
+    """Best-so-far value at each ``grid`` point: ``y[i]`` of the last record with ``x[i] <= grid``.
+
+    ``x`` (evaluations, nondecreasing) and ``y`` have shape ``(m,)``; the output has the shape of
+    ``grid``, ``nan`` before the first record. The value of a record holds until the next one, as a
+    best-so-far curve does; beyond the last record the final value holds.
+    """
+    xs = np.asarray(x, dtype=float).ravel()
+    ys = np.asarray(y, dtype=float).ravel()
+    g = np.asarray(grid, dtype=float)
+    if xs.size != ys.size:
+        raise ValueError(f"step_interp: x and y differ in length ({xs.size}, {ys.size})")
+    if xs.size and np.any(np.diff(xs) < 0):
+        raise ValueError("step_interp: x must be nondecreasing")
+    idx = np.searchsorted(xs, g, side="right") - 1
+    out = np.where(idx >= 0, ys[np.clip(idx, 0, None)] if ys.size else np.nan, np.nan)
+    return out.astype(float)
+
+
+def runtime_ecdf(runtimes: Sequence[float] | ArrayLike, budgets: ArrayLike) -> NDArray[np.float64]:
+    """Fraction of runs that reached a target within each budget (COCO's runtime ECDF).
+
+    ``runtimes`` has shape ``(runs,)``: evaluations at which each run first reached the target, ``inf``
+    for a run that never did (it stays in the denominator). Output has the shape of ``budgets``:
+    ``#{runs with runtime <= b} / runs``; ``nan`` when there are no runs.
+    """
+    r = np.sort(np.asarray(runtimes, dtype=float).ravel())
+    b = np.asarray(budgets, dtype=float)
+    if r.size == 0:
+        return np.full(b.shape, np.nan)
+    return np.searchsorted(r, b, side="right") / r.size
