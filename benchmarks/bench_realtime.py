@@ -2,7 +2,8 @@
 
     python benchmarks/bench_realtime.py [--repeats 7] [--write-docs]
 
-Prints every figure; with ``--write-docs`` also rewrites the generated part of docs/performance.md.
+Prints every figure; with ``--write-docs`` also rewrites the generated part of docs/performance.md and
+of README.md.
 Everything is measured side by side in this one run, single-threaded, and reported as medians.
 """
 
@@ -159,11 +160,12 @@ def main() -> None:
              f"{r['terminal_time_s']:.1f} | {r['plan_median_s']:.3f} |")
 
     if args.write_docs:
-        text = DOC.read_text() if DOC.exists() else f"# Performance\n\n{BEGIN}\n{END}\n"
-        head, rest = text.split(BEGIN, 1)
-        tail = rest.split(END, 1)[1]
-        DOC.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
-        print(f"wrote {DOC.relative_to(ROOT)}")
+        for path in (DOC, ROOT / "README.md"):
+            text = path.read_text()
+            head, rest = text.split(BEGIN, 1)
+            tail = rest.split(END, 1)[1]
+            path.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
+            print(f"wrote {path.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ budget:             # per replan; null means no limit (the optimizer's own k_max
   max_evaluations: null
   max_iterations: null
   max_seconds: null
+  evaluations_per_plan: null   # the same as max_evaluations, under the name the comparison sweeps use
 
 planner:
   deadline_s: null  # wall-clock budget of each replan; null keeps the paper's behaviour

@@ -80,8 +80,14 @@ def build_job(cfg: DictConfig) -> Job:
     if deadline is not None and not deadline > 0:
         raise ConfigError(f"planner.deadline_s={deadline!r}: must be a positive number or null")
     seconds = b.max_seconds if deadline is None else min(x for x in (b.max_seconds, deadline) if x)
+    evaluations = b.max_evaluations
+    if b.evaluations_per_plan is not None:
+        if evaluations is not None and evaluations != b.evaluations_per_plan:
+            raise ConfigError(f"budget.evaluations_per_plan={b.evaluations_per_plan} and "
+                              f"budget.max_evaluations={evaluations}: set only one")
+        evaluations = b.evaluations_per_plan
     try:
-        budget = Budget(b.max_evaluations, b.max_iterations, seconds)
+        budget = Budget(evaluations, b.max_iterations, seconds)
     except ConfigError as e:
         raise ConfigError(f"budget.{e}") from None
     if cfg.seed < 0 or cfg.scenario_seed < 0:
@@ -93,7 +99,7 @@ def build_job(cfg: DictConfig) -> Job:
         "problem": p.name,
         "constraint_rule": cfg.constraint_rule,
         "optimizer_params": optimizer.params(),
-        "budget": {"max_evaluations": b.max_evaluations, "max_iterations": b.max_iterations,
+        "budget": {"max_evaluations": evaluations, "max_iterations": b.max_iterations,
                    "max_seconds": b.max_seconds, "deadline_s": deadline},
     }
     return Job(optimizer, mission, problem, budget, int(cfg.seed), int(cfg.scenario_seed), meta)

@@ -19,9 +19,13 @@ from metaopt.registry import available, optimizer_class
 
 @dataclass
 class BudgetConfig:
+    """Per replan (or per static solve). ``evaluations_per_plan`` is the name the comparison sweeps use
+    for ``max_evaluations``; set one or the other."""
+
     max_evaluations: Optional[int] = None  # noqa: UP045  (OmegaConf needs Optional, not "X | None")
     max_iterations: Optional[int] = None  # noqa: UP045
     max_seconds: Optional[float] = None  # noqa: UP045
+    evaluations_per_plan: Optional[int] = None  # noqa: UP045
 
 
 @dataclass
@@ -36,20 +40,8 @@ class OutputConfig:
 
 
 @dataclass
-class MissionProblemConfig:
-    name: str = "paper"
-    n_points: int = 9
-    control_period_s: float = 1.0
-    max_time_s: float = 300.0
-    yaw_unit: str = "deg"
-    start_heading_constraint: bool = True
-    normalized: bool = False
-    kernel: str = "auto"
-
-
-@dataclass
 class PlanProblemConfig:
-    """One static plan of the UAV problem (``problem=paper_t0``)."""
+    """One static plan of the UAV problem (``problem=paper_t0``): the options of every plan."""
 
     name: str = "paper_t0"
     n_points: int = 9
@@ -57,6 +49,16 @@ class PlanProblemConfig:
     start_heading_constraint: bool = True
     normalized: bool = False
     kernel: str = "auto"
+
+
+@dataclass
+class MissionProblemConfig(PlanProblemConfig):
+    """A receding-horizon mission (``problem=paper``): the plan options plus the mission's own."""
+
+    name: str = "paper"
+    control_period_s: float = 1.0
+    max_time_s: float = 300.0
+    threat_margin_m: float = 0.0
 
 
 @dataclass

@@ -11,3 +11,4 @@ yaw_unit: deg                   # deg (paper) | rad
 start_heading_constraint: true  # false restores the paper (no limit on the first turn)
 normalized: false               # lengths / |ST| and turns / limit in the objective
 kernel: auto                    # auto | numba | numpy
+threat_margin_m: 0.0            # added to threat radii when planning (not when checking hits); 0 = paper
