@@ -9,6 +9,8 @@ nav:
   - Getting started: index.md
   - Algorithms as implemented: algorithms.md
   - Performance: performance.md
+  - Baselines against their libraries: baselines.md
+  - Convex reference: convex.md
 markdown_extensions:
   - tables
   - toc:

@@ -18,6 +18,9 @@ budget:             # per replan; null means no limit (the optimizer's own k_max
 planner:
   deadline_s: null  # wall-clock budget of each replan; null keeps the paper's behaviour
 
+reference:
+  lower_bound: false  # true: the convex lower bound of every replan goes into plans.csv (docs/convex.md)
+
 output:
   plots: true
   plans_shown: 3    # panels of mission.png (t = 0, ..., terminal)

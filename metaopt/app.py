@@ -98,6 +98,7 @@ def build_job(cfg: DictConfig) -> Job:
         "scenario_seed": int(cfg.scenario_seed),
         "problem": p.name,
         "constraint_rule": cfg.constraint_rule,
+        "reference_lower_bound": bool(cfg.reference.lower_bound),
         "optimizer_params": optimizer.params(),
         "budget": {"max_evaluations": evaluations, "max_iterations": b.max_iterations,
                    "max_seconds": b.max_seconds, "deadline_s": deadline},
@@ -110,10 +111,12 @@ def _machine() -> dict[str, str]:
 
 
 def _log_plan(rec: PlanRecord) -> None:
+    lb = rec.extra.get("lower_bound")
+    gap = f"  gap to bound={100 * (rec.paper_cost - lb) / lb:.3f}%" if lb and rec.feasible else ""
     log.info(
-        "t=%5.0f s  distance=%7.0f m  cost=%10.2f  feasible=%-3s  evaluations=%8d  wall=%.3f s",
+        "t=%5.0f s  distance=%7.0f m  cost=%10.2f  feasible=%-3s  evaluations=%8d  wall=%.3f s%s",
         rec.t_s, rec.distance_to_target_m, rec.paper_cost if rec.feasible else rec.objective,
-        "yes" if rec.feasible else "no", rec.evaluations, rec.wall_s,
+        "yes" if rec.feasible else "no", rec.evaluations, rec.wall_s, gap,
     )
 
 
@@ -135,8 +138,13 @@ def run_job(job: Job, out_dir: Path, cfg: DictConfig) -> dict[str, Any]:
     t0 = time.perf_counter()
     log.info("%s on %s, seed=%d, scenario_seed=%d -> %s", job.meta["optimizer"], job.meta["problem"],
              job.seed, job.scenario_seed, out_dir)
+    reference = None
+    if cfg.reference.lower_bound:
+        from problems.uav.convex import lower_bound_reference
+
+        reference = lower_bound_reference()
     result = job.mission.run(job.optimizer, job.budget, seed=job.seed,
-                             scenario_seed=job.scenario_seed, on_plan=_log_plan)
+                             scenario_seed=job.scenario_seed, on_plan=_log_plan, reference=reference)
     meta = dict(job.meta)
     meta["mission_wall_s"] = time.perf_counter() - t0
     meta["machine"] = _machine()

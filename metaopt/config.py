@@ -34,6 +34,13 @@ class PlannerConfig:
 
 
 @dataclass
+class ReferenceConfig:
+    """``lower_bound: true`` runs the convex reference beside the optimizer at every replan."""
+
+    lower_bound: bool = False
+
+
+@dataclass
 class OutputConfig:
     plots: bool = True
     plans_shown: int = 3
@@ -82,6 +89,7 @@ class MetaoptConfig:
     resume: bool = False
     budget: BudgetConfig = field(default_factory=BudgetConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
 
 

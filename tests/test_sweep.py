@@ -144,3 +144,20 @@ def test_ablation_experiment_config(tmp_path: Path) -> None:
                if not r["optimizer_params"]["step_phase"] and not r["optimizer_params"]["direction_phase"])
     assert off["first_plan"] == {**ref["first_plan"], "wall_s": off["first_plan"]["wall_s"]}
     assert off["terminal_time_s"] == ref["terminal_time_s"]
+
+
+def test_reference_lower_bound_in_plans_csv(tmp_path: Path) -> None:
+    import csv
+
+    out = tmp_path / "run"
+    proc = run(["+optimizer=iwpa", "reference.lower_bound=true", "problem.max_time_s=2",
+                "optimizer.pack_size=30", "budget.max_iterations=20", f"hydra.run.dir={out}"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rows = list(csv.DictReader((out / "plans.csv").open()))
+    assert {r["t"] for r in rows} == {"0", "1"}
+    for r in rows:
+        lb = float(r["lower_bound"])
+        assert 7000 < lb
+        if r["feasible"] == "1":
+            assert lb <= float(r["paper_cost"])
+    assert json.loads((out / "result.json").read_text())["reference_lower_bound"] is True

@@ -158,11 +158,15 @@ class UavOnlinePathProblem:
         seed: int = 0,
         scenario_seed: int = 0,
         on_plan: Callable[[PlanRecord], None] | None = None,
+        reference: Callable[[EqualStepProblem], dict[str, float]] | None = None,
     ) -> MissionResult:
         """Fly the mission with ``optimizer`` replanning every control period.
 
         ``seed`` drives the optimizer (one independent stream per replan, spawned from it);
         ``scenario_seed`` drives the enemies' turns, so every optimizer can face the same enemies.
+        ``reference``, if given, is called with each replan's problem after the optimizer (outside its
+        wall time); the floats it returns (e.g. ``{"lower_bound": ...}``) are merged into the plan's
+        ``extra``.
         """
         sc = self.scenario
         dt = sc.time_step_s
@@ -218,6 +222,8 @@ class UavOnlinePathProblem:
                     stop_reason=str(getattr(res, "stop_reason", "")),
                     extra=dict(getattr(res, "extra", {}) or {}),
                 )
+                if reference is not None:
+                    rec.extra.update(reference(problem))
                 plans.append(rec)
                 if first_plan is None:
                     first_plan, first_problem = res, problem

@@ -1,0 +1,103 @@
+"""``convex``: the convex reference of issue 5 behind the common ``minimize`` (see docs/convex.md).
+
+It solves each homotopy class's restricted SOCP (every solution truly feasible), improves the best with a
+few sequential convex steps, and solves each class's relaxed SOCP for a certified lower bound; the work is
+in :mod:`problems.uav.convex`. Every true-cost evaluation goes through the evaluator, so it is counted
+and budgeted like any optimizer's; the result's ``x`` is the best truly feasible path (or the least
+violating candidate when there is none). ``extra`` carries ``lower_bound`` and ``upper_bound``, the
+solve times, the classes solved and ``status`` (0 ok, 1 no feasible path found, 2 certified infeasible).
+It only solves plans of the UAV problem (:class:`problems.uav.EqualStepProblem`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from metaopt.core import BudgetExhausted, ConfigError, Evaluator, Optimizer
+from metaopt.registry import register
+
+
+@register("convex")
+@dataclass(kw_only=True)
+class Convex(Optimizer):
+    """Convex reference: restriction + sequential convex steps (upper bound), relaxation (lower bound).
+
+    Parameters
+    ----------
+    check_points : half the clearance rows per (segment, threat) pair: 2 x check_points points spread
+        evenly, or in the sequential steps half of them crowded around the active point.
+    minorant_slopes : affine minorants of the threat term per point of a segment.
+    minorant_grid : cells of the grid each minorant is certified on.
+    scp_iterations : sequential convex steps on the best restricted classes (0: none).
+    scp_classes : how many of the best restricted classes get those steps.
+    max_branch_threats : branch on at most this many threats (2^this classes).
+    clearance_margin_m : the restricted path clears every disk by at least this much, metres.
+    bound_safety : relative margin taken off the relaxation's optimum (solver tolerance).
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5), for ranking the candidates.
+    """
+
+    check_points: int = 9
+    minorant_slopes: int = 6
+    minorant_grid: int = 64
+    scp_iterations: int = 5
+    scp_classes: int = 1
+    max_branch_threats: int = 6
+    clearance_margin_m: float = 0.01
+    bound_safety: float = 1e-6
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        try:
+            self._reference = self._build()
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        self._report: Any = None
+
+    def _build(self) -> Any:
+        from problems.uav.convex import ConvexReference  # cvxpy loads only when convex is used
+
+        return ConvexReference(
+            check_points=self.check_points, minorant_slopes=self.minorant_slopes,
+            minorant_grid=self.minorant_grid, scp_iterations=self.scp_iterations,
+            scp_classes=self.scp_classes, max_branch_threats=self.max_branch_threats,
+            clearance_margin_m=self.clearance_margin_m, bound_safety=self.bound_safety,
+        )
+
+    def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
+        stop: list[str] = []
+
+        def evaluate(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+            if stop:
+                return None
+            try:
+                return ev(Y)
+            except BudgetExhausted as e:
+                stop.append(e.reason)
+                return None
+
+        def on_iteration() -> bool:
+            if stop:
+                return False
+            try:
+                ev.end_iteration()
+            except BudgetExhausted as e:
+                stop.append(e.reason)
+            return not stop
+
+        try:
+            self._report = self._reference.solve(ev.problem, evaluate, on_iteration)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        if stop:
+            raise BudgetExhausted(stop[0])
+
+    def _extra(self) -> dict[str, float]:
+        return self._report.as_extra() if self._report is not None else {}
+
+    @property
+    def last_report(self) -> Any:
+        """The :class:`problems.uav.convex.ConvexReport` of the last ``minimize`` (status and reason)."""
+        return self._report
