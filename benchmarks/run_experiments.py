@@ -1,0 +1,109 @@
+"""Run the documented sweeps, report them, and write docs/results.md from the reports.
+
+    python benchmarks/run_experiments.py [--only paper,ablation,compare] [--launcher parallel]
+
+Each experiment is ``python -m metaopt -m +experiment=NAME`` (configs in conf/experiment/) into
+``sweeps/NAME`` with ``resume=true``, so an interrupted run picks up where it stopped; then
+``python -m metaopt.report sweeps/NAME --out docs/results/NAME``. docs/results.md embeds the reports'
+tables and figures and states the commands, the commit and the machine that produced them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import time
+from datetime import date
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EXPERIMENTS = {
+    "paper": "WPA and IWPA as the paper ran them (Table 1: 200 iterations per replan), 10 scenario seeds",
+    "ablation": "IWPA's phase factors switched on and off (both off is WPA), 10 optimizer seeds",
+    "compare": "all six optimizers at 20 000 evaluations per replan, 10 scenario seeds",
+}
+
+
+def sh(args: list[str]) -> None:
+    print("$", " ".join(args), flush=True)
+    subprocess.run(args, cwd=ROOT, check=True)
+
+
+def git(*args: str) -> str:
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+
+
+def section(name: str, command: str, report_cmd: str) -> str:
+    out = ROOT / "docs" / "results" / name
+    parts = [f"## {name}: {EXPERIMENTS[name]}", "",
+             f"Sweep: `{command}`  ", f"Report: `{report_cmd}` ([full report](results/{name}/report.md))",
+             ""]
+    for table in ("summary.md", "friedman.md"):
+        path = out / table
+        if path.exists():
+            text = path.read_text().strip()
+            # The reports' own headings become sub-headings of this section.
+            parts += [ln.replace("# ", "### ", 1) if ln.startswith("# ") else ln
+                      for ln in text.splitlines()] + [""]
+    for fig, caption in (("terminal_time.png", "terminal time per arm, each mission marked by outcome"),
+                         ("convergence_median.png", "convergence at t = 0 against evaluations: median "
+                          "and interquartile band"),
+                         ("ecdf.png", "runtime ECDF at t = 0: fraction of runs within the target gap "
+                          "to the reference"),
+                         ("ablation.png", "the phase-factor ablation, 2 x 2")):
+        if (out / fig).exists():
+            parts += [f"![{caption}](results/{name}/{fig})", "", f"*{caption}*", ""]
+    missions = sorted(out.glob("mission_seed*.png"))[:6]
+    if missions:
+        parts += ["Missions (t = 0, middle, end) for one seed:", ""]
+        parts += [f"![{p.stem}](results/{name}/{p.name})" for p in missions] + [""]
+    return "\n".join(parts)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", default=",".join(EXPERIMENTS))
+    ap.add_argument("--launcher", default="parallel")
+    args = ap.parse_args()
+    names = [n for n in args.only.split(",") if n]
+    commit = git("rev-parse", "--short", "HEAD")
+    dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    started = time.perf_counter()
+    sections = []
+    for name in names:
+        command = (f"python -m metaopt -m +experiment={name} hydra/launcher={args.launcher} "
+                   f"hydra.sweep.dir=sweeps/{name} resume=true")
+        sh([sys.executable, "-m", "metaopt", "-m", f"+experiment={name}",
+            f"hydra/launcher={args.launcher}", f"hydra.sweep.dir=sweeps/{name}", "resume=true"])
+        report_cmd = f"python -m metaopt.report sweeps/{name} --out docs/results/{name}"
+        sh([sys.executable, "-m", "metaopt.report", f"sweeps/{name}", "--out", f"docs/results/{name}"])
+        sections.append(section(name, command, report_cmd))
+    minutes = (time.perf_counter() - started) / 60
+    header = [
+        "# Results",
+        "",
+        "Everything on this page was produced by `python benchmarks/run_experiments.py`, which runs the "
+        "sweeps below and renders their reports with `metaopt.report`; nothing here is typed by hand. "
+        "To rerun, check out the commit named here and run the same command (a few minutes on two "
+        "cores).",
+        "",
+        f"- commit: `{commit}`{' (with uncommitted changes)' if dirty else ''}",
+        f"- machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, "
+        f"Python {platform.python_version()}",
+        f"- date: {date.today().isoformat()}; the sweeps and reports took {minutes:.1f} minutes "
+        f"(jobs ran two at a time, so wall times per replan include that contention)",
+        "",
+        "How to read the tables: cells are medians with the interquartile range in brackets; success "
+        "rates carry a Wilson 95 % interval. A shot-down mission ends early, so a short terminal time is "
+        "only good for successful missions; `time to success` counts shot down or timed out as worst.",
+        "",
+    ]
+    (ROOT / "docs" / "results.md").write_text("\n".join(header + sections) + "\n")
+    print("wrote docs/results.md")
+
+
+if __name__ == "__main__":
+    main()
