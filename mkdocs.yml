@@ -8,6 +8,7 @@ theme:
 nav:
   - Getting started: index.md
   - Algorithms as implemented: algorithms.md
+  - Results: results.md
   - Performance: performance.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md

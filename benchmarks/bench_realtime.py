@@ -32,20 +32,28 @@ DOC = ROOT / "docs" / "performance.md"
 BEGIN, END = "<!-- BEGIN GENERATED: bench_realtime -->", "<!-- END GENERATED: bench_realtime -->"
 
 
-def throughput(kernel: str, batch: int, repeats: int) -> float:
-    """Median evaluations per second of ``paper_t0``'s objective on uniform random batches."""
-    p = catalog.paper_t0(kernel=kernel)
+def throughput(batch: int, repeats: int) -> tuple[float, float, float]:
+    """Evaluations per second of ``paper_t0``'s objective on uniform random batches, numpy and numba.
+
+    The two kernels are timed alternately, repeat by repeat, so that both see the same machine load;
+    returns the medians of numpy's and numba's rates and the median of the per-repeat ratios.
+    """
+    problems = {k: catalog.paper_t0(kernel=k) for k in ("numpy", "numba")}
+    p = problems["numpy"]
     rng = np.random.default_rng(0)
     Y = p.lower + rng.random((batch, p.dim)) * (p.upper - p.lower)
-    p.evaluate(Y)
     calls = max(3, 200_000 // batch)
-    rates = []
+    rates: dict[str, list[float]] = {"numpy": [], "numba": []}
+    for prob in problems.values():
+        prob.evaluate(Y)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            p.evaluate(Y)
-        rates.append(batch * calls / (time.perf_counter() - t0))
-    return statistics.median(rates)
+        for kernel, prob in problems.items():
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                prob.evaluate(Y)
+            rates[kernel].append(batch * calls / (time.perf_counter() - t0))
+    ratios = [b / a for a, b in zip(rates["numpy"], rates["numba"], strict=True)]
+    return statistics.median(rates["numpy"]), statistics.median(rates["numba"]), statistics.median(ratios)
 
 
 def mission(name: str, deadline_s: float | None = None) -> dict:
@@ -113,12 +121,11 @@ def main() -> None:
     emit()
     emit("### Objective throughput (paper instance at t = 0, D = 9, 3 threats, one thread)")
     emit()
-    emit("| batch | numpy (evals/s) | numba (evals/s) | numba / numpy |")
+    emit("| batch | numpy (evals/s) | numba (evals/s) | numba / numpy (median of paired repeats) |")
     emit("|---:|---:|---:|---:|")
     for batch in (100, 10_000):
-        a = throughput("numpy", batch, args.repeats)
-        b = throughput("numba", batch, args.repeats)
-        emit(f"| {batch:,} | {a:,.0f} | {b:,.0f} | {b / a:.1f}x |")
+        a, b, ratio = throughput(batch, args.repeats)
+        emit(f"| {batch:,} | {a:,.0f} | {b:,.0f} | {ratio:.1f}x |")
     emit()
     emit("### Paper mission under RHC (Table 1 parameters, seed 0, scenario_seed 0, in process)")
     emit()
