@@ -69,6 +69,13 @@ def main() -> None:
     ap.add_argument("--launcher", default="parallel")
     args = ap.parse_args()
     names = [n for n in args.only.split(",") if n]
+    # Every sweep starts from the same plan at t = 0: its certified lower bound is the gap reference
+    # of every report, also of the sweeps that do not run the convex optimizer.
+    from problems.catalog import paper_t0
+    from problems.uav.convex import ConvexReference
+
+    lower_bound = ConvexReference().solve(paper_t0()).lower_bound
+    print(f"lower bound of the t = 0 plan: {lower_bound!r}", flush=True)
     commit = git("rev-parse", "--short", "HEAD")
     dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
     started = time.perf_counter()
@@ -78,8 +85,10 @@ def main() -> None:
                    f"hydra.sweep.dir=sweeps/{name} resume=true")
         sh([sys.executable, "-m", "metaopt", "-m", f"+experiment={name}",
             f"hydra/launcher={args.launcher}", f"hydra.sweep.dir=sweeps/{name}", "resume=true"])
-        report_cmd = f"python -m metaopt.report sweeps/{name} --out docs/results/{name}"
-        sh([sys.executable, "-m", "metaopt.report", f"sweeps/{name}", "--out", f"docs/results/{name}"])
+        report_cmd = (f"python -m metaopt.report sweeps/{name} --out docs/results/{name} "
+                      f"--lower-bound {lower_bound!r}")
+        sh([sys.executable, "-m", "metaopt.report", f"sweeps/{name}", "--out", f"docs/results/{name}",
+            "--lower-bound", repr(lower_bound)])
         sections.append(section(name, command, report_cmd))
     minutes = (time.perf_counter() - started) / 60
     header = [
@@ -99,6 +108,12 @@ def main() -> None:
         "How to read the tables: cells are medians with the interquartile range in brackets; success "
         "rates carry a Wilson 95 % interval. A shot-down mission ends early, so a short terminal time is "
         "only good for successful missions; `time to success` counts shot down or timed out as worst.",
+        "",
+        f"Gaps at t = 0 are measured against the convex reference's certified lower bound of that plan, "
+        f"{lower_bound:.3f} (`problems.uav.convex.ConvexReference`, docs/convex.md). `convex` counts only "
+        "its true-cost evaluations (about 7 per plan); its cone programs are not evaluations, so on the "
+        "evaluation axis (anytime curves, ECDF) it is not comparable with the metaheuristics: compare it "
+        "by wall time per replan instead.",
         "",
     ]
     (ROOT / "docs" / "results.md").write_text("\n".join(header + sections) + "\n")

@@ -107,7 +107,25 @@ def build_job(cfg: DictConfig) -> Job:
 
 
 def _machine() -> dict[str, str]:
-    return {"python": sys.version.split()[0], "platform": platform.platform(), "numpy": np.__version__}
+    return {"python": sys.version.split()[0], "platform": platform.platform(), "numpy": np.__version__,
+            "metaopt": metaopt.__version__, "git_commit": _git_commit()}
+
+
+def _git_commit() -> str:
+    """The checkout's commit (with ``+dirty`` for uncommitted changes), or ``""`` outside a checkout."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+                              text=True, timeout=5)
+        if head.returncode != 0:
+            return ""
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return head.stdout.strip() + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return ""
 
 
 def _log_plan(rec: PlanRecord) -> None:
