@@ -300,6 +300,16 @@ class Optimizer:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
+def is_int(value: Any) -> bool:
+    """An integer parameter (bool excluded, though Python counts it as one)."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def is_real(value: Any) -> bool:
+    """A real-number parameter (integers accepted, bool excluded)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
 def check(condition: bool, name: str, value: Any, allowed: str) -> None:
     """Raise a one-line :class:`ConfigError` naming the bad value when ``condition`` is false."""
     if not condition:

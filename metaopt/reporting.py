@@ -41,6 +41,15 @@ def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]])
     os.replace(tmp, path)
 
 
+def _write_convergence(out_dir: Path, h: Any) -> None:
+    """convergence.csv: the best objective and violation after each iteration, against evaluations."""
+    _write_csv(
+        out_dir / "convergence.csv", ["iteration", "evaluations", "best_objective", "best_violation"],
+        zip(h.iteration.tolist(), h.evaluations.tolist(), map(repr, h.best_objective.tolist()),
+            map(repr, h.best_violation.tolist()), strict=True),
+    )
+
+
 def mission_summary(result: MissionResult, meta: dict[str, Any]) -> dict[str, Any]:
     """The content of result.json: ``meta`` (optimizer, seeds, config) and the mission's figures."""
     walls = [p.wall_s for p in result.plans]
@@ -101,12 +110,7 @@ def write_mission(
             rows.append(row)
     _write_csv(out_dir / "plans.csv", header, rows)
     if result.first_plan is not None:
-        h = result.first_plan.history
-        _write_csv(
-            out_dir / "convergence.csv", ["iteration", "evaluations", "best_objective", "best_violation"],
-            zip(h.iteration.tolist(), h.evaluations.tolist(), map(repr, h.best_objective.tolist()),
-                map(repr, h.best_violation.tolist()), strict=True),
-        )
+        _write_convergence(out_dir, result.first_plan.history)
     if plots:
         from metaopt import plots as _plots
 
@@ -126,11 +130,7 @@ def write_static(
     """Outputs of one static run: result.json, convergence.csv and convergence.png."""
     out_dir.mkdir(parents=True, exist_ok=True)
     h = res.history
-    _write_csv(
-        out_dir / "convergence.csv", ["iteration", "evaluations", "best_objective", "best_violation"],
-        zip(h.iteration.tolist(), h.evaluations.tolist(), map(repr, h.best_objective.tolist()),
-            map(repr, h.best_violation.tolist()), strict=True),
-    )
+    _write_convergence(out_dir, h)
     if plots:
         from metaopt import plots as _plots
 

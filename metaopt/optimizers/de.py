@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.core import Evaluator, Optimizer, check
+from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
 from metaopt.registry import register
 
 STRATEGIES = ("rand1bin", "best1bin", "currenttobest1bin")
@@ -72,20 +72,18 @@ class DE(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _int = lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool)  # noqa: E731
-        _real = lambda v: isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)  # noqa: E731
-        check(_int(self.population_size) and self.population_size >= 4, "population_size",
+        check(is_int(self.population_size) and self.population_size >= 4, "population_size",
               self.population_size, "must be an integer >= 4")
-        check(_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
+        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
               self.max_iterations, "must be an integer >= 1")
         check(self.strategy in STRATEGIES, "strategy", self.strategy,
               f"allowed values are {', '.join(STRATEGIES)}")
-        check(_real(self.mutation) and 0 < self.mutation <= 2, "mutation", self.mutation,
+        check(is_real(self.mutation) and 0 < self.mutation <= 2, "mutation", self.mutation,
               "must be a number in (0, 2]")
         check(self.dither in DITHERS, "dither", self.dither, f"allowed values are {', '.join(DITHERS)}")
-        check(_real(self.mutation_max) and self.mutation <= self.mutation_max <= 2, "mutation_max",
+        check(is_real(self.mutation_max) and self.mutation <= self.mutation_max <= 2, "mutation_max",
               self.mutation_max, "must be a number in [mutation, 2]")
-        check(_real(self.recombination) and 0 <= self.recombination <= 1, "recombination",
+        check(is_real(self.recombination) and 0 <= self.recombination <= 1, "recombination",
               self.recombination, "must be a number in [0, 1]")
         check(self.boundary in BOUNDARY_RULES, "boundary", self.boundary,
               f"allowed values are {', '.join(BOUNDARY_RULES)}")

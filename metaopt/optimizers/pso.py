@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.core import Evaluator, Optimizer, check
+from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
 from metaopt.registry import register
 
 INERTIA_SCHEDULES = ("constant", "linear")
@@ -71,17 +71,16 @@ class PSO(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _int = lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool)  # noqa: E731
-        check(_int(self.swarm_size) and self.swarm_size >= 2, "swarm_size", self.swarm_size,
+        check(is_int(self.swarm_size) and self.swarm_size >= 2, "swarm_size", self.swarm_size,
               "must be an integer >= 2")
-        check(_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
+        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
               self.max_iterations, "must be an integer >= 1")
         for name in ("inertia", "inertia_end", "cognitive", "social"):
             value = getattr(self, name)
-            check(_real(value) and value >= 0, name, value, "must be a number >= 0")
+            check(is_real(value) and value >= 0, name, value, "must be a number >= 0")
         check(self.inertia_schedule in INERTIA_SCHEDULES, "inertia_schedule", self.inertia_schedule,
               f"allowed values are {', '.join(INERTIA_SCHEDULES)}")
-        check(self.velocity_clamp is None or (_real(self.velocity_clamp) and self.velocity_clamp > 0),
+        check(self.velocity_clamp is None or (is_real(self.velocity_clamp) and self.velocity_clamp > 0),
               "velocity_clamp", self.velocity_clamp, "must be a number > 0 or null")
         check(self.boundary in BOUNDARY_RULES, "boundary", self.boundary,
               f"allowed values are {', '.join(BOUNDARY_RULES)}")
@@ -142,10 +141,6 @@ class PSO(Optimizer):
             rows, cols = np.nonzero(out)
             X[rows, cols] = lo[cols] + rng.random(rows.size) * (hi - lo)[cols]
         ev.clip(X)  # rounding only
-
-
-def _real(value: object) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
 def _planned_iterations(own: int, ev: Evaluator, batch: int) -> int:

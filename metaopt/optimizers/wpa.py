@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.core import Evaluator, Optimizer, check
+from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
 from metaopt.registry import register
 
 DIRECTION_MODES = ("paper", "random")
@@ -72,22 +72,20 @@ class WPA(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _int = lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool)  # noqa: E731
-        check(_int(self.pack_size) and self.pack_size >= 3, "pack_size", self.pack_size,
+        check(is_int(self.pack_size) and self.pack_size >= 3, "pack_size", self.pack_size,
               "must be an integer >= 3")
-        check(self.scout_factor > 0, "scout_factor", self.scout_factor, "must be > 0")
-        check(_int(self.wander_directions) and self.wander_directions >= 1, "wander_directions",
+        for name in ("scout_factor", "distance_factor", "step_factor", "renewal_factor"):
+            value = getattr(self, name)
+            check(is_real(value) and value > 0, name, value, "must be a number > 0")
+        check(is_int(self.wander_directions) and self.wander_directions >= 1, "wander_directions",
               self.wander_directions, "must be an integer >= 1")
-        check(_int(self.max_wander) and self.max_wander >= 0, "max_wander", self.max_wander,
+        check(is_int(self.max_wander) and self.max_wander >= 0, "max_wander", self.max_wander,
               "must be an integer >= 0")
-        check(self.distance_factor > 0, "distance_factor", self.distance_factor, "must be > 0")
-        check(self.step_factor > 0, "step_factor", self.step_factor, "must be > 0")
-        check(self.renewal_factor > 0, "renewal_factor", self.renewal_factor, "must be > 0")
-        check(_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
+        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
               self.max_iterations, "must be an integer >= 1")
-        check(_int(self.max_summons) and self.max_summons >= 0, "max_summons", self.max_summons,
+        check(is_int(self.max_summons) and self.max_summons >= 0, "max_summons", self.max_summons,
               "must be an integer >= 0")
-        check(_int(self.max_run_steps) and self.max_run_steps >= 1, "max_run_steps",
+        check(is_int(self.max_run_steps) and self.max_run_steps >= 1, "max_run_steps",
               self.max_run_steps, "must be an integer >= 1")
         check(self.direction_mode in DIRECTION_MODES, "direction_mode", self.direction_mode,
               f"allowed values are {', '.join(DIRECTION_MODES)}")
