@@ -28,6 +28,18 @@ output:
 hydra:
   job:
     name: metaopt
+  help:
+    app_name: metaopt
+    header: |
+      metaopt: fly the paper's UAV mission (or solve one problem) with any registered optimizer.
+
+        python -m metaopt +optimizer=NAME [problem=NAME] [key=value ...]
+        python -m metaopt -m +optimizer=wpa,iwpa seed='range(10)' [hydra/launcher=parallel]
+        python -m metaopt -m +experiment=paper|ablation|compare
+        python -m metaopt.report SWEEP_DIR
+    footer: |
+      Outputs go to Hydra's run directory (hydra.run.dir=...). A bad name or value exits with status 2
+      and one line naming it. Documentation: docs/ (mkdocs serve).
   callbacks:
     progress:
       _target_: metaopt.sweep.ProgressCallback
