@@ -75,6 +75,11 @@ def build_job(cfg: DictConfig) -> Job:
     except ValueError as e:
         raise ConfigError(f"problem.{e}") from None
 
+    try:
+        optimizer.check_problem(problem if mission is None else mission.instance(*mission.initial_state()))
+    except ConfigError as e:
+        raise ConfigError(f"+optimizer={name} problem={p.name}: {e}") from None
+
     b = cfg.budget
     deadline = cfg.planner.deadline_s
     if deadline is not None and not deadline > 0:
@@ -131,10 +136,12 @@ def _git_commit() -> str:
 def _log_plan(rec: PlanRecord) -> None:
     lb = rec.extra.get("lower_bound")
     gap = f"  gap to bound={100 * (rec.paper_cost - lb) / lb:.3f}%" if lb and rec.feasible else ""
+    # An infeasible plan has no literal cost (it is +inf): show the finite objective, labelled so.
+    what, value = ("cost", rec.paper_cost) if rec.feasible else ("objective", rec.objective)
     log.info(
-        "t=%5.0f s  distance=%7.0f m  cost=%10.2f  feasible=%-3s  evaluations=%8d  wall=%.3f s%s",
-        rec.t_s, rec.distance_to_target_m, rec.paper_cost if rec.feasible else rec.objective,
-        "yes" if rec.feasible else "no", rec.evaluations, rec.wall_s, gap,
+        "t=%5.0f s  distance=%7.0f m  %s=%10.2f  feasible=%-3s  evaluations=%8d  wall=%.3f s%s",
+        rec.t_s, rec.distance_to_target_m, what, value, "yes" if rec.feasible else "no",
+        rec.evaluations, rec.wall_s, gap,
     )
 
 

@@ -66,6 +66,8 @@ class Budget:
             integral = isinstance(v, (int, np.integer)) or (isinstance(v, float) and v.is_integer())
             if v is not None and (isinstance(v, bool) or not integral or v < 1):
                 raise ConfigError(f"{name}={v!r}: must be a positive integer or null")
+            if v is not None:
+                object.__setattr__(self, name, int(v))  # 130.0 -> 130: it is used as a count
         if self.max_seconds is not None and not (self.max_seconds > 0):
             raise ConfigError(f"max_seconds={self.max_seconds!r}: must be a positive number or null")
 
@@ -291,6 +293,12 @@ class Optimizer:
 
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         raise NotImplementedError
+
+    def check_problem(self, problem: Any) -> None:
+        """Raise :class:`ConfigError` if this optimizer cannot solve ``problem`` (default: any can).
+
+        The app calls it before a run starts, so that a mismatch is a one-line error, not a crash later.
+        """
 
     def _extra(self) -> dict[str, float]:
         return {}

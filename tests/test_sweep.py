@@ -161,3 +161,27 @@ def test_reference_lower_bound_in_plans_csv(tmp_path: Path) -> None:
         if r["feasible"] == "1":
             assert lb <= float(r["paper_cost"])
     assert json.loads((out / "result.json").read_text())["reference_lower_bound"] is True
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["+optimizer=convex", "problem=sphere"], "convex solves plans of the UAV problem only"),
+        (["+optimizer=wpa", "problem.max_time_s=2.5"], "problem.max_time_s=2.5"),
+    ],
+)
+def test_mismatches_are_one_line_errors_before_running(tmp_path: Path, args: list[str], needle: str) -> None:
+    proc = run([*args, f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()] and needle in proc.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_integral_float_budget_is_a_count() -> None:
+    import metaopt
+    from problems.catalog import make_static
+
+    budget = metaopt.Budget(max_evaluations=130.0)
+    assert budget.max_evaluations == 130 and isinstance(budget.max_evaluations, int)
+    res = metaopt.make("de").minimize(make_static("sphere", dim=5), budget, 0)
+    assert res.evaluations == 130

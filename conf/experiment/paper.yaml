@@ -1,8 +1,10 @@
 # @package _global_
 # The paper's comparison as the paper ran it: WPA and IWPA at Table 1 (200 iterations per replan, no
-# evaluation cap), over scenario seeds:
+# evaluation cap), over scenario seeds (the optimizer seed follows the scenario seed):
 #   python -m metaopt -m +experiment=paper hydra/launcher=parallel
 # then: python -m metaopt.report sweeps/paper
+seed: ${scenario_seed}
+
 hydra:
   sweep:
     dir: sweeps/paper

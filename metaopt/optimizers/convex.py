@@ -94,6 +94,12 @@ class Convex(Optimizer):
         if stop:
             raise BudgetExhausted(stop[0])
 
+    def check_problem(self, problem: Any) -> None:
+        from problems.uav.planning import EqualStepProblem
+
+        if not isinstance(problem, EqualStepProblem):
+            raise ConfigError(f"convex solves plans of the UAV problem only, not {type(problem).__name__}")
+
     def _extra(self) -> dict[str, float]:
         return self._report.as_extra() if self._report is not None else {}
 

@@ -84,7 +84,7 @@ class UavOnlinePathProblem:
     scenario : the aircraft and airspace.
     control_period_s : how long UAV0 flies one plan before replanning; a positive multiple of the
         scenario's time step.
-    max_time_s : the mission times out when it has not succeeded by then.
+    max_time_s : the mission times out when it has not succeeded by then (a multiple of the step).
     n_points : stations per plan (the dimension of each plan).
     threat_margin_m : added to every threat radius when planning (not when checking for a hit);
         0 is the paper. Plans treat threats as fixed, so a margin buys room for their motion.
@@ -106,8 +106,9 @@ class UavOnlinePathProblem:
             raise ValueError(
                 f"control_period_s={control_period_s}: must be a positive multiple of {dt} s"
             )
-        if max_time_s <= 0:
-            raise ValueError(f"max_time_s={max_time_s}: must be positive")
+        max_steps = max_time_s / dt
+        if max_time_s <= 0 or abs(max_steps - round(max_steps)) > 1e-9:
+            raise ValueError(f"max_time_s={max_time_s}: must be a positive multiple of {dt} s")
         self.scenario = scenario
         self.control_period_s = float(control_period_s)
         self.steps_per_plan = int(round(steps))
@@ -119,10 +120,11 @@ class UavOnlinePathProblem:
         self.problem_options = dict(problem_options)
         # Fail on bad options now rather than at the first replan, and load the compiled kernel now so
         # that compilation is not charged to the first plan's wall time.
-        first = self.instance(*self._initial_state())
+        first = self.instance(*self.initial_state())
         first.evaluate(np.zeros((1, first.dim)))
 
-    def _initial_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def initial_state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Positions (m) and velocities (m/s) at t = 0, rows in :attr:`Scenario.aircraft` order."""
         ac = self.scenario.aircraft
         pos = np.array([[a.x_m, a.y_m] for a in ac])
         vel = np.array(
@@ -177,7 +179,7 @@ class UavOnlinePathProblem:
         enemy_rng = np.random.default_rng(np.random.SeedSequence(scenario_seed))
         turn_every = int(round(sc.turn_interval_s / dt))
 
-        pos, vel = self._initial_state()
+        pos, vel = self.initial_state()
         heading = np.array([a.heading_deg for a in sc.aircraft])
         trajectory: list[tuple[float, str, float, float, float]] = []
         plans: list[PlanRecord] = []

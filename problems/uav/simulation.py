@@ -76,7 +76,9 @@ def fly_polyline(
     """Advance ``distance_m`` along the polyline ``path_m`` ``(K, 2)`` from arc length ``flown_m``.
 
     Vertices reached on the way become breakpoints. Flight stops at the last vertex if the path ends
-    first. Returns the track, the new arc length and the track angle (degrees) of the segment the
+    first (the aircraft then hovers there for the rest of the step; a plan ends at the target, at least
+    5000 m away while the mission runs, so this only happens with control periods over about 25 s).
+    Returns the track, the new arc length and the track angle (degrees) of the segment the
     aircraft is on at the end (the last segment's if the path is exhausted).
     """
     seg = np.diff(path_m, axis=0)
