@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 EXPERIMENTS = {
     "paper": "WPA and IWPA as the paper ran them (Table 1: 200 iterations per replan), 10 scenario seeds",
     "ablation": "IWPA's phase factors switched on and off (both off is WPA), 10 optimizer seeds",
-    "compare": "all six optimizers at 20 000 and at 100 000 evaluations per replan, 10 scenario seeds",
+    "compare": "all six optimizers at 20 000 evaluations per replan, 10 scenario seeds",
     "margin": "the convex reference planning with enlarged threat disks (0 to 1000 m), 10 scenario seeds",
 }
 
