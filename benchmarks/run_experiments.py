@@ -11,6 +11,7 @@ tables and figures and states the commands, the commit and the machine that prod
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import platform
 import subprocess
@@ -49,6 +50,7 @@ def section(name: str, command: str, report_cmd: str) -> str:
             # The reports' own headings become sub-headings of this section.
             parts += [ln.replace("# ", "### ", 1) if ln.startswith("# ") else ln
                       for ln in text.splitlines()] + [""]
+    parts += _outcomes_by_feasibility(out / "tidy.csv")
     for fig, caption in (("terminal_time.png", "terminal time per arm, each mission marked by outcome"),
                          ("convergence_median.png", "convergence at t = 0 against evaluations: median "
                           "and interquartile band"),
@@ -62,6 +64,28 @@ def section(name: str, command: str, report_cmd: str) -> str:
         parts += ["Missions (t = 0, middle, end) for one seed:", ""]
         parts += [f"![{p.stem}](results/{name}/{p.name})" for p in missions] + [""]
     return "\n".join(parts)
+
+
+def _outcomes_by_feasibility(tidy: Path) -> list[str]:
+    """Per arm: missions by outcome, and of the shot-down ones how many flew only feasible plans
+    (feasible for the threats where they were at planning time), from the report's tidy table."""
+    if not tidy.exists():
+        return []
+    rows = [r for r in csv.DictReader(tidy.open()) if r.get("outcome")]
+    if not rows:
+        return []
+    arms: dict[str, list[dict[str, str]]] = {}
+    for r in rows:
+        arms.setdefault(r["arm"], []).append(r)
+    lines = ["Outcomes, and shoot-downs of missions whose every plan was feasible when it was made:", "",
+             "| arm | success | timeout | shot down | shot down with every plan feasible |",
+             "|---|---:|---:|---:|---:|"]
+    for arm, rs in arms.items():
+        count = {o: sum(r["outcome"] == o for r in rs) for o in ("success", "timeout", "shot_down")}
+        clean = sum(r["outcome"] == "shot_down" and float(r["infeasible_plans"]) == 0 for r in rs)
+        lines.append(f"| `{arm}` | {count['success']} | {count['timeout']} | {count['shot_down']} "
+                     f"| {clean} |")
+    return [*lines, ""]
 
 
 def main() -> None:
