@@ -47,11 +47,12 @@ def move_reflecting(
     for _ in range(16):  # at most two walls per step in practice; the bound only guards the loop
         remaining = duration_s - elapsed
         hit = np.full(2, np.inf)
-        for c in range(2):
-            if vel[c] > 0.0:
-                hit[c] = (half_width_m - pos[c]) / vel[c]
-            elif vel[c] < 0.0:
-                hit[c] = (-half_width_m - pos[c]) / vel[c]
+        with np.errstate(over="ignore"):  # a tiny velocity component: the wall is never reached (inf)
+            for c in range(2):
+                if vel[c] > 0.0:
+                    hit[c] = (half_width_m - pos[c]) / vel[c]
+                elif vel[c] < 0.0:
+                    hit[c] = (-half_width_m - pos[c]) / vel[c]
         t_hit = max(float(hit.min()), 0.0)
         if t_hit >= remaining:
             pos = pos + vel * remaining
