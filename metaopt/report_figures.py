@@ -26,12 +26,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from metaopt import stats  # noqa: E402
+from metaopt.plots import convergence_panels, legend_below, log_x, mission_panels  # noqa: E402
 
 if TYPE_CHECKING:
     from metaopt.report import Anytime, Arm, Job
 
 _OUTCOME_COLOURS = {"success": "tab:green", "shot_down": "tab:red", "timeout": "tab:orange"}
-_TRACK_COLOURS = {"uav0": "tab:blue", "target": "tab:red"}
 
 
 def slug(label: str) -> str:
@@ -52,50 +52,12 @@ def _colours(arms: Sequence[Arm]) -> dict[str, Any]:
     return {a.label: cmap(i % 10) for i, a in enumerate(arms)}
 
 
-def _logx(ax: Any, lo: float, hi: float) -> None:
-    """Log x axis over ``[lo, hi]``; explicit limits keep an axis with nothing drawn on it valid."""
-    lo = max(float(lo), 1e-12)
-    hi = max(float(hi), lo * 10 if hi <= lo else float(hi))
-    ax.set_xscale("log")
-    ax.set_xlim(lo, hi)
-
-
 def _legend(ax: Any, **kw: Any) -> None:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(**kw)
 
 
-def _legend_below(fig: Any, ax: Any, ncol: int = 2) -> None:
-    """One legend for the figure, under the axes, so that long arm labels never cover a curve."""
-    handles, labels = ax.get_legend_handles_labels()
-    if not handles:
-        fig.tight_layout()
-        return
-    rows = math.ceil(len(handles) / ncol)
-    height = fig.get_size_inches()[1]
-    bottom = min(0.5, (0.17 * rows + 0.12) / height)
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, bottom, 1, 1))
-
-
 # --- mission panels (paper figures 4/5) ------------------------------------------------------------------
-
-
-def _scenario_lookup(problem: str) -> tuple[dict[str, float], float | None]:
-    """Threat radii and airspace half-width of a named scenario, for drawing only.
-
-    The job files record positions but not radii; the named scenario knows them. If it cannot be looked
-    up (another problem, or the package moved), the threats are drawn as tracks without disks.
-    """
-    if problem != "paper":
-        return {}, None
-    try:
-        from problems.uav.scenario import Scenario
-
-        sc = Scenario.paper()
-        return {a.name: float(a.radius_m) for a in sc.threats}, float(sc.half_width_m)
-    except Exception:  # noqa: BLE001 - any failure only costs the disks
-        return {}, None
 
 
 def _read_rows(path: Path) -> list[dict[str, str]]:
@@ -107,56 +69,31 @@ def _read_rows(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def mission_panels(job: Job, out: Path, name: str, title: str) -> str | None:
-    """Three panels (t = 0, the middle replan, the last replan) of one mission from its CSV files;
-    ``None`` when the job has no trajectory or plans (a static problem)."""
+def job_mission_figure(job: Job, out: Path, name: str, title: str) -> str | None:
+    """The mission panels of one job from its CSV files (``None`` for a static problem). The threat
+    radii and the airspace come from result.json's ``scenario``; without it, tracks are drawn alone."""
     traj = _read_rows(job.path / "trajectory.csv")
-    plans = _read_rows(job.path / "plans.csv")
-    if not traj or not plans:
+    plan_rows = _read_rows(job.path / "plans.csv")
+    if not traj or not plan_rows:
         return None
     tracks: dict[str, list[tuple[float, float, float]]] = {}
     for r in traj:
         tracks.setdefault(r["aircraft"], []).append((float(r["t"]), float(r["x"]), float(r["y"])))
-    tr = {k: np.array(sorted(v)) for k, v in tracks.items()}
-    by_t: dict[float, list[tuple[int, float, float, bool]]] = {}
-    for r in plans:
-        by_t.setdefault(float(r["t"]), []).append(
-            (int(r["index"]), float(r["x"]), float(r["y"]), r.get("feasible", "0") in ("1", "true", "True")))
-    times = sorted(by_t)
-    picks = sorted({times[0], times[len(times) // 2], times[-1]})
-    radii, hw = _scenario_lookup(str(job.get("problem")))
-    if hw is None:
-        allxy = np.concatenate([v[:, 1:] for v in tr.values()])
-        hw = float(np.max(np.abs(allxy))) * 1.05 or 1.0
-    t_end = max(float(v[-1, 0]) for v in tr.values())
-    fig, axes = plt.subplots(1, len(picks), figsize=(4.2 * len(picks), 4.4), squeeze=False)
-    for n, (ax, t) in enumerate(zip(axes[0], picks, strict=True)):
-        # The last panel shows the whole flight (to the terminal time), the others the flight so far.
-        t_show = t_end if n == len(picks) - 1 else t
-        for name_a, arr in tr.items():
-            seen = arr[arr[:, 0] <= t_show + 1e-9]
-            if seen.size == 0:
-                continue
-            colour = _TRACK_COLOURS.get(name_a, "tab:gray")
-            ax.plot(seen[:, 1], seen[:, 2], "-", color=colour, lw=1.5 if name_a == "uav0" else 1.0)
-            ax.plot(seen[-1, 1], seen[-1, 2], "o", color=colour, ms=4)
-            if name_a in radii:
-                ax.add_patch(plt.Circle((seen[-1, 1], seen[-1, 2]), radii[name_a], color=colour, alpha=0.15))
-        wp = sorted(by_t[t])
-        xy = np.array([(x, y) for _, x, y, _ in wp])
-        ax.plot(xy[:, 0], xy[:, 1], "--", color="tab:green", lw=1, marker=".", ms=4, label=f"plan at t={t:g}")
-        ax.set_xlim(-hw, hw)
-        ax.set_ylim(-hw, hw)
-        ax.set_aspect("equal")
-        ok = "feasible" if wp[0][3] else "infeasible"
-        head = f"t = {t:g} s ({ok} plan)" if t_show == t else f"end t = {t_show:g} s; last plan t = {t:g} s"
-        ax.set_title(head, fontsize=9)
-        ax.tick_params(labelsize=7)
-        _legend(ax, loc="upper left", fontsize=7)
+    by_t: dict[float, list[tuple[int, float, float]]] = {}
+    feasible: dict[float, bool] = {}
+    for r in plan_rows:
+        t = float(r["t"])
+        by_t.setdefault(t, []).append((int(r["index"]), float(r["x"]), float(r["y"])))
+        feasible[t] = r.get("feasible", "0") in ("1", "true", "True")
+    plans = [(t, np.array([(x, y) for _, x, y in sorted(by_t[t])]), feasible[t]) for t in sorted(by_t)]
     r = job.result or {}
-    fig.suptitle(f"{title}: {r.get('outcome', '?')} at t = {float(r.get('terminal_time_s', math.nan)):.1f} s "
-                 f"(seed {job.get('seed')}, scenario_seed {job.get('scenario_seed')})", fontsize=10)
-    fig.tight_layout()
+    scenario = r.get("scenario") or {}
+    fig = mission_panels(
+        {k: np.array(sorted(v)) for k, v in tracks.items()}, plans, scenario.get("threat_radius_m", {}),
+        scenario.get("half_width_m"),
+        f"{title}: {r.get('outcome', '?')} at t = {float(r.get('terminal_time_s', math.nan)):.1f} s "
+        f"(seed {job.get('seed')}, scenario_seed {job.get('scenario_seed')})",
+    )
     return _save(fig, out, name)
 
 
@@ -183,31 +120,11 @@ def seed_jobs(arms: Sequence[Arm], seed: int | None) -> tuple[int | None, int | 
 def convergence_seed_figure(pick: dict[str, Job], colours: dict[str, Any], out: Path, name: str,
                             seed: int, scenario_seed: int) -> str | None:
     """Best feasible objective and best violation at t = 0 against evaluations, one line per arm."""
-    runs = {a: j for a, j in pick.items() if j.convergence is not None}
-    if not runs:
+    curves = {a: (j.convergence.evaluations, j.convergence.best_objective, j.convergence.best_violation)
+              for a, j in pick.items() if j.convergence is not None}
+    if not curves:
         return None
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for label, j in runs.items():
-        c = j.convergence
-        fo = c.feasible_objective()
-        feas = np.isfinite(fo)
-        if feas.any():
-            ax1.step(c.evaluations[feas], fo[feas], where="post", label=label, color=colours[label])
-        ax2.step(c.evaluations, np.maximum(c.best_violation, 1e-12), where="post", label=label,
-                 color=colours[label])
-    ax1.set_ylabel("best objective (feasible)")
-    ax2.set_ylabel("best violation (1e-12 = feasible)")
-    ax2.set_yscale("log")
-    lo = min(float(j.convergence.evaluations[0]) for j in runs.values())
-    hi = max(float(j.convergence.evaluations[-1]) for j in runs.values())
-    if not np.isfinite(np.concatenate([j.convergence.feasible_objective() for j in runs.values()])).any():
-        ax1.text(0.5, 0.5, "no feasible point", transform=ax1.transAxes, ha="center")
-    for ax in (ax1, ax2):
-        _logx(ax, lo, hi)
-        ax.set_xlabel("evaluations")
-        ax.grid(alpha=0.3)
-    fig.suptitle(f"plan at t = 0, seed {seed}, scenario_seed {scenario_seed}", fontsize=10)
-    _legend_below(fig, ax2, ncol=min(3, len(runs)))
+    fig = convergence_panels(curves, f"plan at t = 0, seed {seed}, scenario_seed {scenario_seed}", colours)
     return _save(fig, out, name)
 
 
@@ -245,13 +162,13 @@ def convergence_median_figure(arms: Sequence[Arm], at: Anytime, colours: dict[st
         _band(ax, at.grid, c, colours[label], f"{label} (n={int(c['runs'][0])})", top)
     if math.isnan(top):
         ax.text(0.5, 0.5, "no feasible point in any run", transform=ax.transAxes, ha="center")
-    _logx(ax, at.grid[0], at.grid[-1])
+    log_x(ax, at.grid[0], at.grid[-1])
     ax.set_xlabel("evaluations")
     ax.set_ylabel("best feasible objective")
     ax.set_title("plan at t = 0: median and interquartile band over runs\n"
                  "(a run without a feasible point counts as worst)", fontsize=9)
     ax.grid(alpha=0.3)
-    _legend_below(fig, ax, ncol=2)
+    legend_below(fig, ax, ncol=2)
     return _save(fig, out, "convergence_median")
 
 
@@ -304,7 +221,7 @@ def ablation_figure(arms: Sequence[Arm], at: Anytime, colours: dict[str, Any], o
             _legend(ax, loc="lower left", fontsize=7)
     for ax in axes[1]:
         ax.set_xlabel("evaluations")
-        _logx(ax, at.grid[0], at.grid[-1])
+        log_x(ax, at.grid[0], at.grid[-1])
     for ax in axes[:, 0]:
         ax.set_ylabel("best objective at t = 0 (feasible)")
     fig.suptitle("phase-factor ablation: convergence of the plan at t = 0", fontsize=11)
@@ -322,14 +239,14 @@ def ecdf_figure(arms: Sequence[Arm], at: Anytime, colours: dict[str, Any], out: 
     for ax, t in zip(axes[0], at.targets, strict=True):
         for label in labels:
             ax.step(at.grid, at.ecdf[label][t], where="post", color=colours[label], label=label)
-        _logx(ax, at.grid[0], at.grid[-1])
+        log_x(ax, at.grid[0], at.grid[-1])
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations")
         ax.set_title(f"target gap {t:g}", fontsize=9)
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("fraction of runs that reached the target")
     fig.suptitle("runtime ECDF of the plan at t = 0", fontsize=10)
-    _legend_below(fig, axes[0][0], ncol=min(3, len(labels)))
+    legend_below(fig, axes[0][0], ncol=min(3, len(labels)))
     return _save(fig, out, "ecdf")
 
 
@@ -371,7 +288,7 @@ def all_figures(arms: Sequence[Arm], at: Anytime, out: Path, seed: int | None,
     s, ss, pick = seed_jobs(arms, seed)
     if pick:
         for label, j in pick.items():
-            f = mission_panels(j, out, f"mission_seed{s}_{slug(label)}", label)
+            f = job_mission_figure(j, out, f"mission_seed{s}_{slug(label)}", label)
             if f:
                 figs.append((f"Mission of {label}, seed {s} (paper figs. 4/5)", f))
         f = convergence_seed_figure(pick, colours, out, f"convergence_seed{s}", s, ss)

@@ -50,6 +50,27 @@ def _write_convergence(out_dir: Path, h: Any) -> None:
     )
 
 
+def _mission_title(meta: dict[str, Any], outcome: str, terminal_time_s: float) -> str:
+    return (f"{meta.get('optimizer', '')}: {outcome} at t = {terminal_time_s:.1f} s "
+            f"(seed {meta.get('seed')}, scenario_seed {meta.get('scenario_seed')})")
+
+
+def _save_png(fig: Any, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _save_convergence_png(out_dir: Path, meta: dict[str, Any], h: Any) -> None:
+    from metaopt import plots as _plots
+
+    curve = (h.evaluations.astype(float), h.best_objective, h.best_violation)
+    fig = _plots.convergence_panels({str(meta.get("optimizer", "")): curve},
+                                    title=f"plan at t = 0, seed {meta.get('seed')}")
+    _save_png(fig, out_dir / "convergence.png")
+
+
 def mission_summary(result: MissionResult, meta: dict[str, Any]) -> dict[str, Any]:
     """The content of result.json: ``meta`` (optimizer, seeds, config) and the mission's figures."""
     walls = [p.wall_s for p in result.plans]
@@ -111,15 +132,25 @@ def write_mission(
     _write_csv(out_dir / "plans.csv", header, rows)
     if result.first_plan is not None:
         _write_convergence(out_dir, result.first_plan.history)
-    if plots:
+    radii = {a.name: float(a.radius_m) for a in scenario.threats}
+    if plots and result.plans:
         from metaopt import plots as _plots
 
-        _plots.mission_figure(result, scenario, out_dir / "mission.png", panels=plans_shown,
-                              title=str(meta.get("optimizer", "")))
+        tracks: dict[str, list[tuple[float, float, float]]] = {}
+        for t, name, x, y, _ in result.trajectory:
+            tracks.setdefault(name, []).append((t, x, y))
+        fig = _plots.mission_panels(
+            {k: np.array(v) for k, v in tracks.items()},
+            [(p.t_s, p.waypoints_m, p.feasible) for p in result.plans],
+            radii, scenario.half_width_m, _mission_title(meta, result.outcome, result.terminal_time_s),
+            panels=plans_shown,
+        )
+        _save_png(fig, out_dir / "mission.png")
         if result.first_plan is not None:
-            _plots.convergence_figure({str(meta.get("optimizer", "")): result.first_plan.history},
-                                      out_dir / "convergence.png")
-    summary = mission_summary(result, meta)
+            _save_convergence_png(out_dir, meta, result.first_plan.history)
+    # The figures of metaopt.report are drawn from the files alone: they need the disks' radii too.
+    summary = mission_summary(result, {**meta, "scenario": {"half_width_m": scenario.half_width_m,
+                                                            "threat_radius_m": radii}})
     _atomic_write_text(out_dir / "result.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -132,9 +163,7 @@ def write_static(
     h = res.history
     _write_convergence(out_dir, h)
     if plots:
-        from metaopt import plots as _plots
-
-        _plots.convergence_figure({str(meta.get("optimizer", "")): h}, out_dir / "convergence.png")
+        _save_convergence_png(out_dir, meta, h)
     summary = {
         **meta,
         "objective": _finite(res.objective),

@@ -59,12 +59,10 @@ class Convex(Optimizer):
     def _build(self) -> Any:
         from problems.uav.convex import ConvexReference  # cvxpy loads only when convex is used
 
-        return ConvexReference(
-            check_points=self.check_points, minorant_slopes=self.minorant_slopes,
-            minorant_grid=self.minorant_grid, scp_iterations=self.scp_iterations,
-            scp_classes=self.scp_classes, max_branch_threats=self.max_branch_threats,
-            clearance_margin_m=self.clearance_margin_m, bound_safety=self.bound_safety,
-        )
+        # Every parameter but the shared constraint rule is a setting of the reference, by the same name.
+        settings = self.params()
+        settings.pop("constraint_rule")
+        return ConvexReference(**settings)
 
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         stop: list[str] = []
