@@ -14,6 +14,7 @@ from metaopt.core import (
     Optimizer,
     OptimizeResult,
     Problem,
+    ProblemError,
     Progress,
 )
 from metaopt.registry import available, make, optimizer_class, register
@@ -26,6 +27,7 @@ __all__ = [
     "OptimizeResult",
     "Optimizer",
     "Problem",
+    "ProblemError",
     "Progress",
     "Ranking",
     "available",

@@ -26,13 +26,34 @@ class ConfigError(ValueError):
     """A user-facing error in a parameter or input; its message is one line naming the bad value."""
 
 
+class ProblemError(ConfigError):
+    """A problem that breaks the :class:`Problem` protocol: a bad ``dim`` or box, or an ``evaluate`` that
+    returned the wrong shape, a NaN or a negative violation. The message is one line naming the problem's
+    class, what it gave and what is allowed. It is a :class:`ConfigError`, so whatever turns those into
+    one line turns this one too."""
+
+
 @runtime_checkable
 class Problem(Protocol):
     """Anything with a dimension, a box and a batched ``evaluate``: no subclassing needed.
 
-    ``evaluate(Y)`` takes ``(N, dim)`` and returns an object with ``objective`` and ``violation``
-    arrays of shape ``(N,)`` (violation 0 where feasible), or a plain ``(N,)`` objective array for an
-    unconstrained problem.
+    - ``dim``: an integer >= 1;
+    - ``lower``, ``upper``: a number or an array of shape ``(dim,)`` each, finite, ``lower <= upper``
+      (equal bounds fix a coordinate);
+    - ``evaluate(Y)`` takes ``(N, dim)`` and returns an object with ``objective`` and ``violation``
+      arrays of shape ``(N,)`` (violation 0 where feasible), or a plain ``(N,)`` objective array for an
+      unconstrained problem.
+
+    What the :class:`Evaluator` does with what ``evaluate`` returns (the same for every optimizer):
+
+    - a violation must be finite and >= 0: NaN, infinite or negative is refused with a
+      :class:`ProblemError` naming ``evaluate``, the value and its row in the batch;
+    - an output of any other shape than ``(N,)`` is refused the same way;
+    - a non-finite objective (NaN, +inf or -inf) is allowed and ranks as the worst: after every
+      candidate with a finite objective, whatever the violations (see :class:`~metaopt.constraints.
+      Ranking`). So a result has a finite objective whenever the run evaluated any point with one.
+
+    The dimension and the box are checked (:class:`ProblemError`) before anything is evaluated.
     """
 
     @property
@@ -68,8 +89,7 @@ class Budget:
                 raise ConfigError(f"{name}={v!r}: must be a positive integer or null")
             if v is not None:
                 object.__setattr__(self, name, int(v))  # 130.0 -> 130: it is used as a count
-        if self.max_seconds is not None and not (self.max_seconds > 0):
-            raise ConfigError(f"max_seconds={self.max_seconds!r}: must be a positive number or null")
+        check_number("max_seconds", self.max_seconds, 0, low_open=True, optional=True)
 
 
 class History(NamedTuple):
@@ -129,14 +149,43 @@ class BudgetExhausted(Exception):
         self.reason = reason
 
 
+def _problem_name(problem: Any) -> str:
+    return type(problem).__name__
+
+
 def _as_box(problem: Any) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
-    dim = int(problem.dim)
-    lower = np.broadcast_to(np.asarray(problem.lower, dtype=float), (dim,)).copy()
-    upper = np.broadcast_to(np.asarray(problem.upper, dtype=float), (dim,)).copy()
-    if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
-        raise ConfigError("problem bounds must be finite")
-    if np.any(lower > upper):
-        raise ConfigError("problem bounds must satisfy lower <= upper")
+    """``(dim, lower, upper)`` of ``problem``, bounds as ``(dim,)`` arrays; :class:`ProblemError` if any
+    breaks the :class:`Problem` protocol."""
+    who = _problem_name(problem)
+    for attr in ("dim", "lower", "upper", "evaluate"):
+        if not hasattr(problem, attr):
+            raise ProblemError(f"{who} has no {attr!r}: a problem needs dim, lower, upper and evaluate(Y)")
+    raw = problem.dim
+    integral = is_int(raw) or (is_real(raw) and math.isfinite(raw) and float(raw).is_integer())
+    if not integral or raw < 1:
+        raise ProblemError(f"{who}.dim={raw!r}: a problem's dimension must be an integer >= 1")
+    dim = int(raw)
+    box = []
+    for attr in ("lower", "upper"):
+        value = getattr(problem, attr)
+        try:
+            bound = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ProblemError(f"{who}.{attr}={value!r}: must be a number or {dim} numbers") from None
+        if bound.ndim > 1 or bound.size not in (1, dim):
+            raise ProblemError(f"{who}.{attr} has shape {bound.shape}: expected a number or shape ({dim},)")
+        bound = np.broadcast_to(bound.reshape(-1), (dim,)).copy()
+        bad = np.flatnonzero(~np.isfinite(bound))
+        if bad.size:
+            i = int(bad[0])
+            raise ProblemError(f"{who}.{attr}[{i}]={float(bound[i])!r}: bounds must be finite")
+        box.append(bound)
+    lower, upper = box
+    crossed = np.flatnonzero(lower > upper)
+    if crossed.size:
+        i = int(crossed[0])
+        raise ProblemError(f"{who}: lower[{i}]={float(lower[i])!r} > upper[{i}]={float(upper[i])!r}: "
+                           "bounds must satisfy lower <= upper")
     return dim, lower, upper
 
 
@@ -188,13 +237,7 @@ class Evaluator:
                 X, truncated = X[:room], True
         if len(X) == 0:
             return np.empty(0), np.empty(0)
-        out = self.problem.evaluate(X)
-        if hasattr(out, "objective"):
-            f = np.asarray(out.objective, dtype=float)
-            v = np.asarray(getattr(out, "violation", np.zeros(len(X))), dtype=float)
-        else:
-            f = np.asarray(out, dtype=float)
-            v = np.zeros(len(X))
+        f, v = self._outputs(self.problem.evaluate(X), len(X))
         self.evaluations += len(X)
         i = self.ranking.best(f, v)
         if not self._has_best or self.ranking.better(f[i], v[i], self.best_objective, self.best_violation):
@@ -204,6 +247,37 @@ class Evaluator:
         if truncated:
             raise BudgetExhausted("max_evaluations")
         return f, v
+
+    def _outputs(self, out: Any, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(objective, violation)`` of one ``evaluate`` output for ``n`` rows, checked (see
+        :class:`Problem`): O(n), one pass for the shapes and two reductions for the violations."""
+        if hasattr(out, "objective"):
+            f = self._output_array(out.objective, "objective", n)
+            raw_v = getattr(out, "violation", None)
+            if raw_v is None:
+                return f, np.zeros(n)
+            v = self._output_array(raw_v, "violation", n)
+            # NaN fails the first comparison, +inf the second: the slow search runs only on a fault.
+            if not (v.min() >= 0.0 and v.max() < math.inf):
+                i = int(np.flatnonzero(~((v >= 0.0) & (v < math.inf)))[0])
+                raise ProblemError(
+                    f"{_problem_name(self.problem)}.evaluate returned violation={float(v[i])!r} at row {i} "
+                    f"of a batch of {n}: violations must be finite and >= 0"
+                )
+            return f, v
+        return self._output_array(out, "objective", n), np.zeros(n)
+
+    def _output_array(self, value: Any, what: str, n: int) -> NDArray[np.float64]:
+        who = f"{_problem_name(self.problem)}.evaluate"
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ProblemError(f"{who} returned {what} of type {type(value).__name__}, not numbers: "
+                               f"expected an array of shape (N,) = ({n},)") from None
+        if a.shape != (n,):
+            raise ProblemError(f"{who} returned {what} of shape {a.shape} for a batch of N={n} points: "
+                               f"expected shape (N,) = ({n},), one value per row")
+        return a
 
     def record(self) -> None:
         """Append the current best to the history (at the current iteration count)."""
@@ -295,10 +369,13 @@ class Optimizer:
         raise NotImplementedError
 
     def check_problem(self, problem: Any) -> None:
-        """Raise :class:`ConfigError` if this optimizer cannot solve ``problem`` (default: any can).
+        """Raise :class:`ConfigError` if this optimizer cannot solve ``problem`` (default: any problem
+        whose ``dim`` and box keep the :class:`Problem` protocol; :class:`ProblemError` otherwise).
 
-        The app calls it before a run starts, so that a mismatch is a one-line error, not a crash later.
+        The app calls it before a run starts, so that a mismatch is a one-line error, not a crash later;
+        :meth:`minimize` checks the box again in any case.
         """
+        _as_box(problem)
 
     def _extra(self) -> dict[str, float]:
         return {}
@@ -314,11 +391,63 @@ def is_int(value: Any) -> bool:
 
 
 def is_real(value: Any) -> bool:
-    """A real-number parameter (integers accepted, bool excluded)."""
+    """A real-number parameter (integers accepted, bool excluded; NaN and infinities included)."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def is_finite_real(value: Any) -> bool:
+    """A real number that is neither NaN nor infinite (bool excluded)."""
+    return is_real(value) and math.isfinite(value)
 
 
 def check(condition: bool, name: str, value: Any, allowed: str) -> None:
     """Raise a one-line :class:`ConfigError` naming the bad value when ``condition`` is false."""
     if not condition:
         raise ConfigError(f"{name}={value!r}: {allowed}")
+
+
+def check_number(
+    name: str, value: Any, low: float | None = None, high: float | None = None, *,
+    low_open: bool = False, high_open: bool = False, integer: bool = False, optional: bool = False,
+    interval: str | None = None,
+) -> None:
+    """Raise a one-line :class:`ConfigError` unless ``value`` is a finite real (an integer if ``integer``)
+    in the range from ``low`` to ``high`` (``None``: unbounded; ``*_open``: the end is excluded).
+
+    ``optional`` also accepts ``None``; ``interval`` replaces the written range (for an end that is
+    another parameter, ``"[mutation, 2]"``). NaN, infinities, bools and strings are always refused:
+
+    >>> check_number("inertia", float("inf"), 0)
+    Traceback (most recent call last):
+    metaopt.core.ConfigError: inertia=inf: must be a finite number >= 0
+    """
+    if optional and value is None:
+        return
+    ok = is_int(value) if integer else is_finite_real(value)
+    if ok and low is not None:
+        ok = value > low if low_open else value >= low
+    if ok and high is not None:
+        ok = value < high if high_open else value <= high
+    if ok:
+        return
+    kind = "an integer" if integer else "a finite number"
+    if interval is None:
+        if low is not None and high is not None:
+            interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        elif low is not None:
+            interval = f"{'>' if low_open else '>='} {low:g}"
+        elif high is not None:
+            interval = f"{'<' if high_open else '<='} {high:g}"
+    where = "" if interval is None else (f" in {interval}" if interval[0] in "([" else f" {interval}")
+    raise ConfigError(f"{name}={value!r}: must be {kind}{where}{' or null' if optional else ''}")
+
+
+def check_bool(name: str, value: Any) -> None:
+    """Raise a one-line :class:`ConfigError` unless ``value`` is a bool (Python's or numpy's)."""
+    check(isinstance(value, (bool, np.bool_)), name, value, "must be true or false")
+
+
+def check_choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
+    """Raise a one-line :class:`ConfigError` unless ``value`` is one of the strings ``allowed``."""
+    check(isinstance(value, str) and value in allowed, name, value,
+          f"allowed values are {', '.join(allowed)}")

@@ -6,6 +6,7 @@ nothing of what the problems compute.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from functools import partial
 from typing import Any
@@ -32,8 +33,21 @@ FUNCTION_PROBLEMS: dict[str, Callable[..., BenchmarkFunction]] = {
 STATIC.update(FUNCTION_PROBLEMS)
 
 
+def parameters(name: str) -> tuple[str, ...]:
+    """The keyword parameters the static problem ``name`` accepts."""
+    if name == "paper_t0":  # every option of a plan but what the scenario fixes
+        fixed = {"self", "start", "target", "heading_deg", "threats", "half_width_m"}
+        return tuple(k for k in inspect.signature(EqualStepProblem).parameters if k not in fixed)
+    return tuple(k for k in inspect.signature(make_function).parameters if k != "name")
+
+
 def make_static(name: str, **params: Any) -> Any:
-    """Build the static problem ``name``; raises ``ValueError`` naming the allowed names."""
-    if name not in STATIC:
+    """Build the static problem ``name``; raises ``ValueError`` naming an unknown name or parameter and
+    what is allowed (the problem's own constructor checks the values)."""
+    if not (isinstance(name, str) and name in STATIC):
         raise ValueError(f"problem={name!r}: allowed: {', '.join(sorted(STATIC))}")
+    allowed = parameters(name)
+    unknown = sorted(set(params) - set(allowed))
+    if unknown:
+        raise ValueError(f"{unknown[0]}: not a parameter of problem {name!r}; allowed: {', '.join(allowed)}")
     return STATIC[name](**params)

@@ -120,23 +120,27 @@ class BenchmarkFunction:
     Parameters
     ----------
     name : one of ``sphere, rastrigin, rosenbrock, ackley, griewank, schwefel, step``.
-    dim : the dimension D (rosenbrock needs D >= 2).
-    shifted : move the optimum to a random point of the central 80 % of the box.
-    rotated : rotate the function around its optimum by a random rotation.
-    instance_seed : the seed of the shift and the rotation (the same seed gives the same instance).
+    dim : the dimension D, an integer >= 1 (rosenbrock needs D >= 2).
+    shifted : move the optimum to a random point of the central 80 % of the box (a bool).
+    rotated : rotate the function around its optimum by a random rotation (a bool).
+    instance_seed : the seed of the shift and the rotation, an integer >= 0 (the same seed gives the
+        same instance).
+
+    Anything else is a ``ValueError`` naming the argument. ``evaluate`` takes any real ``(N, dim)``
+    batch (points outside the box included) and refuses another shape; NaN coordinates give NaN values.
     """
 
     def __init__(
         self, name: str, dim: int = 10, *, shifted: bool = False, rotated: bool = False,
         instance_seed: int = 0,
     ) -> None:
-        if name not in FUNCTIONS:
+        if not (isinstance(name, str) and name in FUNCTIONS):
             raise ValueError(f"name={name!r}: allowed values are {', '.join(FUNCTIONS)}")
-        minimum_dim = 2 if name == "rosenbrock" else 1
-        if isinstance(dim, bool) or int(dim) != dim or dim < minimum_dim:
-            raise ValueError(f"dim={dim!r}: must be an integer >= {minimum_dim}")
-        if isinstance(instance_seed, bool) or int(instance_seed) != instance_seed or instance_seed < 0:
-            raise ValueError(f"instance_seed={instance_seed!r}: must be an integer >= 0")
+        _check_whole("dim", dim, 2 if name == "rosenbrock" else 1)
+        _check_whole("instance_seed", instance_seed, 0)
+        for flag, value in (("shifted", shifted), ("rotated", rotated)):
+            if not isinstance(value, (bool, np.bool_)):
+                raise ValueError(f"{flag}={value!r}: must be true or false")
         spec = FUNCTIONS[name]
         self.name, self._f = name, spec.f
         self._dim = int(dim)
@@ -180,6 +184,15 @@ class BenchmarkFunction:
     def __repr__(self) -> str:
         return (f"BenchmarkFunction({self.name!r}, dim={self._dim}, shifted={self.shifted}, "
                 f"rotated={self.rotated}, instance_seed={self.instance_seed})")
+
+
+def _check_whole(name: str, value: object, minimum: int) -> None:
+    """A ValueError naming ``value`` unless it is a whole number >= ``minimum`` (3.0 counts: Hydra and
+    YAML may give one; bools, NaN, infinities and strings do not)."""
+    whole = isinstance(value, (int, np.integer)) or (
+        isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer())
+    if isinstance(value, (bool, np.bool_)) or not whole or value < minimum:
+        raise ValueError(f"{name}={value!r}: must be an integer >= {minimum}")
 
 
 def make_function(name: str, dim: int = 10, shifted: bool = False, rotated: bool = False,

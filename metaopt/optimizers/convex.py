@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from metaopt.core import BudgetExhausted, ConfigError, Evaluator, Optimizer
+from metaopt.core import BudgetExhausted, ConfigError, Evaluator, Optimizer, ProblemError, check_number
 from metaopt.registry import register
 
 
@@ -50,6 +50,12 @@ class Convex(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        # The reference checks the ranges; a string or NaN would reach its comparisons as a TypeError.
+        for name in ("check_points", "minorant_slopes", "minorant_grid", "scp_iterations", "scp_classes",
+                     "max_branch_threats"):
+            check_number(name, getattr(self, name), integer=True)
+        check_number("clearance_margin_m", self.clearance_margin_m, 0, low_open=True)
+        check_number("bound_safety", self.bound_safety, 0, 1, high_open=True)
         try:
             self._reference = self._build()
         except ValueError as e:
@@ -87,6 +93,8 @@ class Convex(Optimizer):
 
         try:
             self._report = self._reference.solve(ev.problem, evaluate, on_iteration)
+        except ProblemError:
+            raise  # already names the problem and the value
         except ValueError as e:
             raise ConfigError(str(e)) from None
         if stop:
@@ -97,6 +105,7 @@ class Convex(Optimizer):
 
         if not isinstance(problem, EqualStepProblem):
             raise ConfigError(f"convex solves plans of the UAV problem only, not {type(problem).__name__}")
+        super().check_problem(problem)
 
     def _extra(self) -> dict[str, float]:
         return self._report.as_extra() if self._report is not None else {}

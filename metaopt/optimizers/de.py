@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
+from metaopt.core import Evaluator, Optimizer, check_bool, check_choice, check_number
 from metaopt.registry import register
 
 STRATEGIES = ("rand1bin", "best1bin", "currenttobest1bin")
@@ -72,23 +72,15 @@ class DE(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check(is_int(self.population_size) and self.population_size >= 4, "population_size",
-              self.population_size, "must be an integer >= 4")
-        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
-              self.max_iterations, "must be an integer >= 1")
-        check(self.strategy in STRATEGIES, "strategy", self.strategy,
-              f"allowed values are {', '.join(STRATEGIES)}")
-        check(is_real(self.mutation) and 0 < self.mutation <= 2, "mutation", self.mutation,
-              "must be a number in (0, 2]")
-        check(self.dither in DITHERS, "dither", self.dither, f"allowed values are {', '.join(DITHERS)}")
-        check(is_real(self.mutation_max) and self.mutation <= self.mutation_max <= 2, "mutation_max",
-              self.mutation_max, "must be a number in [mutation, 2]")
-        check(is_real(self.recombination) and 0 <= self.recombination <= 1, "recombination",
-              self.recombination, "must be a number in [0, 1]")
-        check(self.boundary in BOUNDARY_RULES, "boundary", self.boundary,
-              f"allowed values are {', '.join(BOUNDARY_RULES)}")
-        check(isinstance(self.vectorized, (bool, np.bool_)), "vectorized", self.vectorized,
-              "must be true or false")
+        check_number("population_size", self.population_size, 4, integer=True)
+        check_number("max_iterations", self.max_iterations, 1, integer=True)
+        check_choice("strategy", self.strategy, STRATEGIES)
+        check_number("mutation", self.mutation, 0, 2, low_open=True)
+        check_choice("dither", self.dither, DITHERS)
+        check_number("mutation_max", self.mutation_max, self.mutation, 2, interval="[mutation, 2]")
+        check_number("recombination", self.recombination, 0, 1)
+        check_choice("boundary", self.boundary, BOUNDARY_RULES)
+        check_bool("vectorized", self.vectorized)
 
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         rank = ev.ranking

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from metaopt.constraints import Ranking
-from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
+from metaopt.core import Evaluator, Optimizer, check_choice, check_number
 from metaopt.registry import register
 
 SURVIVALS = ("plus", "generational")
@@ -69,25 +69,18 @@ class GA(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check(is_int(self.population_size) and self.population_size >= 2, "population_size",
-              self.population_size, "must be an integer >= 2")
-        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
-              self.max_iterations, "must be an integer >= 1")
-        check(is_int(self.tournament_size) and 1 <= self.tournament_size <= self.population_size,
-              "tournament_size", self.tournament_size, "must be an integer in [1, population_size]")
+        check_number("population_size", self.population_size, 2, integer=True)
+        check_number("max_iterations", self.max_iterations, 1, integer=True)
+        check_number("tournament_size", self.tournament_size, 1, self.population_size, integer=True,
+                     interval="[1, population_size]")
         for name in ("crossover_prob", "crossover_gene_prob"):
-            value = getattr(self, name)
-            check(is_real(value) and 0 <= value <= 1, name, value, "must be a number in [0, 1]")
-        check(self.mutation_gene_prob is None or (is_real(self.mutation_gene_prob)
-                                                   and 0 <= self.mutation_gene_prob <= 1),
-              "mutation_gene_prob", self.mutation_gene_prob, "must be a number in [0, 1] or null")
+            check_number(name, getattr(self, name), 0, 1)
+        check_number("mutation_gene_prob", self.mutation_gene_prob, 0, 1, optional=True)
         for name in ("crossover_eta", "mutation_eta"):
-            value = getattr(self, name)
-            check(is_real(value) and value >= 0, name, value, "must be a number >= 0")
-        check(self.survival in SURVIVALS, "survival", self.survival,
-              f"allowed values are {', '.join(SURVIVALS)}")
-        check(is_int(self.elites) and 0 <= self.elites <= self.population_size, "elites", self.elites,
-              "must be an integer in [0, population_size]")
+            check_number(name, getattr(self, name), 0)
+        check_choice("survival", self.survival, SURVIVALS)
+        check_number("elites", self.elites, 0, self.population_size, integer=True,
+                     interval="[0, population_size]")
 
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         rank = ev.ranking

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
+from metaopt.core import Evaluator, Optimizer, check_choice, check_number
 from metaopt.registry import register
 
 INERTIA_SCHEDULES = ("constant", "linear")
@@ -71,19 +71,13 @@ class PSO(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check(is_int(self.swarm_size) and self.swarm_size >= 2, "swarm_size", self.swarm_size,
-              "must be an integer >= 2")
-        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
-              self.max_iterations, "must be an integer >= 1")
+        check_number("swarm_size", self.swarm_size, 2, integer=True)
+        check_number("max_iterations", self.max_iterations, 1, integer=True)
         for name in ("inertia", "inertia_end", "cognitive", "social"):
-            value = getattr(self, name)
-            check(is_real(value) and value >= 0, name, value, "must be a number >= 0")
-        check(self.inertia_schedule in INERTIA_SCHEDULES, "inertia_schedule", self.inertia_schedule,
-              f"allowed values are {', '.join(INERTIA_SCHEDULES)}")
-        check(self.velocity_clamp is None or (is_real(self.velocity_clamp) and self.velocity_clamp > 0),
-              "velocity_clamp", self.velocity_clamp, "must be a number > 0 or null")
-        check(self.boundary in BOUNDARY_RULES, "boundary", self.boundary,
-              f"allowed values are {', '.join(BOUNDARY_RULES)}")
+            check_number(name, getattr(self, name), 0)
+        check_choice("inertia_schedule", self.inertia_schedule, INERTIA_SCHEDULES)
+        check_number("velocity_clamp", self.velocity_clamp, 0, low_open=True, optional=True)
+        check_choice("boundary", self.boundary, BOUNDARY_RULES)
 
     def inertia_at(self, k: int, planned: int) -> float:
         """w at iteration k (1-based) of a run planned to last ``planned`` iterations."""

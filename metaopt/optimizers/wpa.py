@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
+from metaopt.core import Evaluator, Optimizer, check_bool, check_choice, check_number
 from metaopt.registry import register
 
 DIRECTION_MODES = ("paper", "random")
@@ -72,25 +72,18 @@ class WPA(Optimizer):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check(is_int(self.pack_size) and self.pack_size >= 3, "pack_size", self.pack_size,
-              "must be an integer >= 3")
+        check_number("pack_size", self.pack_size, 3, integer=True)
         for name in ("scout_factor", "distance_factor", "step_factor", "renewal_factor"):
-            value = getattr(self, name)
-            check(is_real(value) and value > 0, name, value, "must be a number > 0")
-        check(is_int(self.wander_directions) and self.wander_directions >= 1, "wander_directions",
-              self.wander_directions, "must be an integer >= 1")
-        check(is_int(self.max_wander) and self.max_wander >= 0, "max_wander", self.max_wander,
-              "must be an integer >= 0")
-        check(is_int(self.max_iterations) and self.max_iterations >= 1, "max_iterations",
-              self.max_iterations, "must be an integer >= 1")
-        check(is_int(self.max_summons) and self.max_summons >= 0, "max_summons", self.max_summons,
-              "must be an integer >= 0")
-        check(is_int(self.max_run_steps) and self.max_run_steps >= 1, "max_run_steps",
-              self.max_run_steps, "must be an integer >= 1")
-        check(self.direction_mode in DIRECTION_MODES, "direction_mode", self.direction_mode,
-              f"allowed values are {', '.join(DIRECTION_MODES)}")
-        check(self.direction_phase_form in DIRECTION_PHASE_FORMS, "direction_phase_form",
-              self.direction_phase_form, f"allowed values are {', '.join(DIRECTION_PHASE_FORMS)}")
+            check_number(name, getattr(self, name), 0, low_open=True)
+        check_number("wander_directions", self.wander_directions, 1, integer=True)
+        check_number("max_wander", self.max_wander, 0, integer=True)
+        check_number("max_iterations", self.max_iterations, 1, integer=True)
+        check_number("max_summons", self.max_summons, 0, integer=True)
+        check_number("max_run_steps", self.max_run_steps, 1, integer=True)
+        check_choice("direction_mode", self.direction_mode, DIRECTION_MODES)
+        check_bool("step_phase", self.step_phase)
+        check_bool("direction_phase", self.direction_phase)
+        check_choice("direction_phase_form", self.direction_phase_form, DIRECTION_PHASE_FORMS)
 
     # --- the parameters of iteration k -------------------------------------------------------------
 
