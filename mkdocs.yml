@@ -8,6 +8,7 @@ theme:
 nav:
   - Getting started: index.md
   - Algorithms as implemented: algorithms.md
+  - What each object accepts: inputs.md
   - Results: results.md
   - Performance: performance.md
   - Baselines against their libraries: baselines.md

@@ -37,13 +37,11 @@ class Ranking:
         """Primary and secondary sort keys; smaller is better, compared lexicographically."""
         f = np.asarray(objective, dtype=float)
         v = np.asarray(violation, dtype=float)
-        # The sum is finite only if every term is (one reduction, no temporary array); a finite sum
-        # that overflows merely takes the general branch below, which is right for any values.
-        if math.isfinite(f.sum()):
+        finite = np.isfinite(f)
+        if finite.all():
             if self.rule == "death":
                 return np.where(v > 0.0, np.inf, f), np.zeros_like(f)
             return v, f
-        finite = np.isfinite(f)
         # A non-finite objective: primary key +inf, after every finite candidate (whose violation is
         # finite); the secondary key then orders such candidates by violation (death: after the
         # infeasible finite ones, which are +inf with secondary key 0).

@@ -250,7 +250,7 @@ class Evaluator:
 
     def _outputs(self, out: Any, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(objective, violation)`` of one ``evaluate`` output for ``n`` rows, checked (see
-        :class:`Problem`): O(n), one pass for the shapes and two reductions for the violations."""
+        :class:`Problem`) and copied: O(n), two reductions for the violations."""
         if hasattr(out, "objective"):
             f = self._output_array(out.objective, "objective", n)
             raw_v = getattr(out, "violation", None)
@@ -270,7 +270,8 @@ class Evaluator:
     def _output_array(self, value: Any, what: str, n: int) -> NDArray[np.float64]:
         who = f"{_problem_name(self.problem)}.evaluate"
         try:
-            a = np.asarray(value, dtype=float)
+            # A copy: optimizers update what they get in place, and a problem may reuse its buffers.
+            a = np.array(value, dtype=float)
         except (TypeError, ValueError):
             raise ProblemError(f"{who} returned {what} of type {type(value).__name__}, not numbers: "
                                f"expected an array of shape (N,) = ({n},)") from None
@@ -352,9 +353,22 @@ class Optimizer:
         rng: np.random.Generator | int | None = None,
         callback: Callable[[Progress], bool | None] | None = None,
     ) -> OptimizeResult:
-        """Minimise ``problem`` within ``budget`` using randomness from ``rng`` only."""
+        """Minimise ``problem`` within ``budget`` using randomness from ``rng`` only.
+
+        ``budget``: a :class:`Budget` or ``None`` (no limit but the algorithm's own end); ``rng``: a
+        ``numpy.random.Generator``, a seed (an integer >= 0 or a ``SeedSequence``) or ``None`` (fresh
+        entropy); ``callback``: called with a :class:`Progress` after every iteration, or ``None``.
+        Anything else, and a problem this optimizer cannot solve (:meth:`check_problem`), is a one-line
+        :class:`ConfigError` before anything is evaluated.
+        """
+        check(budget is None or isinstance(budget, Budget), "budget", budget,
+              "must be a metaopt.Budget or None")
         if not isinstance(rng, np.random.Generator):
+            check(rng is None or isinstance(rng, np.random.SeedSequence) or (is_int(rng) and rng >= 0),
+                  "rng", rng, "must be a numpy.random.Generator, a seed (integer >= 0, SeedSequence) or None")
             rng = np.random.default_rng(rng)
+        check(callback is None or callable(callback), "callback", callback, "must be callable or None")
+        self.check_problem(problem)
         ev = Evaluator(problem, budget or Budget(), Ranking(self.constraint_rule), callback)
         try:
             self._search(ev, rng)

@@ -104,7 +104,8 @@ class Convex(Optimizer):
         from problems.uav.planning import EqualStepProblem
 
         if not isinstance(problem, EqualStepProblem):
-            raise ConfigError(f"convex solves plans of the UAV problem only, not {type(problem).__name__}")
+            raise ConfigError(f"convex solves plans of the UAV problem only (EqualStepProblem), "
+                              f"not {type(problem).__name__}")
         super().check_problem(problem)
 
     def _extra(self) -> dict[str, float]:
