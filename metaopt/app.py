@@ -24,7 +24,7 @@ from problems.uav import PlanRecord, Scenario, UavOnlinePathProblem
 
 log = logging.getLogger("metaopt")
 
-SCENARIOS = {"paper": Scenario.paper}
+SCENARIOS = {"paper": Scenario.paper, "paper_literal": Scenario.paper}
 
 
 @dataclass

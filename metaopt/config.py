@@ -65,7 +65,19 @@ class MissionProblemConfig(PlanProblemConfig):
     name: str = "paper"
     control_period_s: float = 1.0
     max_time_s: float = 300.0
+    # The planning model (problems.uav.PlanningModel); these defaults are the paper's, the presets
+    # conf/problem/paper.yaml and paper_literal.yaml set their own.
+    threat_model: str = "static"
+    target_model: str = "current"
+    horizon_m: Optional[float] = None  # noqa: UP045
+    encoding: str = "equal_step"
+    heading_step_m: float = 1000.0
+    fallback: str = "none"
+    fallback_horizon_s: float = 10.0
+    fallback_threat_model: Optional[str] = None  # noqa: UP045
+    robust_horizon_s: Optional[float] = None  # noqa: UP045
     threat_margin_m: float = 0.0
+    warm_start: bool = False
 
 
 @dataclass

@@ -96,6 +96,12 @@ def mission_summary(result: MissionResult, meta: dict[str, Any]) -> dict[str, An
         "max_turn_deg": float(result.max_turn_deg),
         "turn_violations": int(result.turn_violations),
         "flown_length_m": float(result.flown_length_m),
+        "max_plan_deviation_m": float(result.max_plan_deviation_m),
+        "mean_plan_deviation_m": float(result.mean_plan_deviation_m),
+        "guidance_saturated_s": int(result.guidance_saturated_s),
+        "fallback_plans": int(result.fallbacks),
+        "robust_feasible_plans": sum(p.robust_feasible for p in result.plans),
+        "planning": result.planning,
         "evaluations": int(result.evaluations),
         "evaluations_per_plan_median": float(statistics.median(evals)) if evals else 0.0,
         "plan_seconds_median": float(statistics.median(walls)) if walls else 0.0,
@@ -114,18 +120,20 @@ def write_mission(
     """Write every output of a mission run into ``out_dir``; returns the result.json content."""
     out_dir.mkdir(parents=True, exist_ok=True)
     _write_csv(
-        out_dir / "trajectory.csv", ["t", "aircraft", "x", "y", "heading_deg"],
-        ((f"{t:g}", name, f"{x:.6f}", f"{y:.6f}", f"{h:.6f}") for t, name, x, y, h in result.trajectory),
+        out_dir / "trajectory.csv", ["t", "aircraft", "x", "y", "heading_deg", "plan_deviation_m"],
+        ((f"{t:g}", name, f"{x:.6f}", f"{y:.6f}", f"{h:.6f}", "" if math.isnan(d) else f"{d:.6f}")
+         for t, name, x, y, h, d in result.trajectory),
     )
     lb = any("lower_bound" in p.extra for p in result.plans)
     header = ["t", "index", "x", "y", "objective", "paper_cost", "violation", "feasible",
-              "evaluations", "iterations", "wall_s", "stop_reason"] + (["lower_bound"] if lb else [])
+              "evaluations", "iterations", "wall_s", "stop_reason", "flown", "robust_feasible"] + (
+                  ["lower_bound"] if lb else [])
     rows = []
     for p in result.plans:
         for i, (x, y) in enumerate(p.waypoints_m):
             row = [f"{p.t_s:g}", i, f"{x:.6f}", f"{y:.6f}", repr(p.objective), repr(p.paper_cost),
                    repr(p.violation), int(p.feasible), p.evaluations, p.iterations, f"{p.wall_s:.6f}",
-                   p.stop_reason]
+                   p.stop_reason, p.flown, int(p.robust_feasible)]
             if lb:
                 row.append(repr(p.extra.get("lower_bound", math.nan)))
             rows.append(row)
@@ -137,7 +145,7 @@ def write_mission(
         from metaopt import plots as _plots
 
         tracks: dict[str, list[tuple[float, float, float]]] = {}
-        for t, name, x, y, _ in result.trajectory:
+        for t, name, x, y, *_ in result.trajectory:
             tracks.setdefault(name, []).append((t, x, y))
         fig = _plots.mission_panels(
             {k: np.array(v) for k, v in tracks.items()},

@@ -107,7 +107,8 @@ def _check_mission_dir(run_dir: Path, optimizer: str):
 
     # trajectory.csv: one row per second per aircraft
     header, rows = _read_csv(run_dir / "trajectory.csv")
-    assert header == ["t", "aircraft", "x", "y", "heading_deg"]
+    assert header == ["t", "aircraft", "x", "y", "heading_deg", "plan_deviation_m"]
+    assert all((r[5] == "") == (r[1] != "uav0") for r in rows)  # the departure from the plan: UAV0 only
     assert {r[1] for r in rows} == set(AIRCRAFT)
     assert [r[1] for r in rows[:5]] == AIRCRAFT
     track = {a: np.array([[float(r[0]), float(r[2]), float(r[3]), float(r[4])] for r in rows if r[1] == a])

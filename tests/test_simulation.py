@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 import metaopt
 from problems.uav import Aircraft, Scenario, UavOnlinePathProblem
 from problems.uav.geometry import turn_angles_deg, wrap_deg
-from problems.uav.simulation import Track, closest_approach, fly_polyline, move_reflecting
+from problems.uav.guidance import distance_to_path
+from problems.uav.simulation import Track, closest_approach, move_reflecting
 
 HW = 10_000.0
 
@@ -57,7 +58,7 @@ def aircraft(name, x, y, heading, speed, radius):
 
 def rows_of(result, name):
     """``(t, x, y, heading)`` rows of one aircraft, as an array ordered by time."""
-    return np.array([(t, x, y, h) for t, n, x, y, h in result.trajectory if n == name])
+    return np.array([(t, x, y, h) for t, n, x, y, h, _ in result.trajectory if n == name])
 
 
 def quiet_scenario():
@@ -131,49 +132,6 @@ def test_move_reflecting_stays_inside_and_keeps_speed(x, y, heading, speed, dura
     assert np.abs(vel) == pytest.approx(np.abs(v))
     length = float(np.sum(np.hypot(*np.diff(tr.points_m, axis=0).T)))
     assert length == pytest.approx(speed * duration, rel=1e-9, abs=1e-6)
-
-
-# ---------------------------------------------------------------- fly_polyline
-
-PATH = np.array([[0.0, 0.0], [150.0, 0.0], [150.0, 200.0], [300.0, 200.0]])
-
-
-def test_fly_polyline_passes_a_vertex_mid_step():
-    tr, arc, heading = fly_polyline(PATH, 0.0, 200.0, 200.0)
-    # 150 m to the corner takes 0.75 s, then 50 m north.
-    assert tr.times_s == pytest.approx([0.0, 0.75, 1.0])
-    assert tr.points_m == pytest.approx(np.array([[0.0, 0.0], [150.0, 0.0], [150.0, 50.0]]))
-    assert arc == pytest.approx(200.0)
-    assert heading == pytest.approx(90.0)
-    tr, arc, heading = fly_polyline(PATH, arc, 200.0, 200.0)
-    assert tr.times_s == pytest.approx([0.0, 0.75, 1.0])
-    assert tr.points_m == pytest.approx(np.array([[150.0, 50.0], [150.0, 200.0], [200.0, 200.0]]))
-    assert arc == pytest.approx(400.0)
-    assert heading == pytest.approx(0.0)
-
-
-def test_fly_polyline_stops_at_the_end():
-    tr, arc, heading = fly_polyline(PATH, 400.0, 200.0, 200.0)
-    # 100 m left: reached after 0.5 s, then it waits there for the rest of the step.
-    assert arc == pytest.approx(500.0)
-    assert tr.times_s == pytest.approx([0.0, 0.5, 1.0])
-    assert tr.points_m[-1] == pytest.approx([300.0, 200.0])
-    assert tr.points_m[1] == pytest.approx([300.0, 200.0])
-    assert heading == pytest.approx(0.0)
-
-
-def test_fly_polyline_several_vertices_and_heading():
-    path = np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 50.0], [0.0, 50.0], [0.0, 500.0]])
-    tr, arc, heading = fly_polyline(path, 0.0, 200.0, 200.0)
-    assert tr.times_s == pytest.approx([0.0, 0.25, 0.5, 0.75, 1.0])
-    assert tr.points_m[-1] == pytest.approx([0.0, 100.0])
-    assert heading == pytest.approx(90.0)
-    # Mid-segment on a diagonal going south-west.
-    diag = np.array([[0.0, 0.0], [-300.0, -300.0]])
-    tr, arc, heading = fly_polyline(diag, 0.0, 100.0, 50.0)
-    assert heading == pytest.approx(-135.0)
-    assert tr.times_s[-1] == pytest.approx(2.0)
-    assert tr.points_m[-1] == pytest.approx([-100.0 / math.sqrt(2.0)] * 2)
 
 
 # ---------------------------------------------------------------- closest_approach
@@ -250,41 +208,26 @@ def test_straight_mission_speeds_plans_and_timeout():
     assert res.first_problem.threats[:, :2] == pytest.approx(np.array([[-7000, 7000], [0, 0], [7000, -7000]]))
 
 
-def _on_polyline(path, arc):
-    """Point at arc length ``arc`` along ``path``, and the heading of the segment there."""
-    for a, b in zip(path[:-1], path[1:]):
-        seg = float(np.hypot(*(b - a)))
-        if arc <= seg:
-            return a + (b - a) * arc / seg, math.degrees(math.atan2(*(b - a)[::-1]))
-        arc -= seg
-    raise AssertionError("beyond the path")
-
-
-def test_uav_follows_its_plan_through_vertices():
-    # One plan flown for 30 s (6000 m) across two vertices of a bent path.
+def test_uav_follows_a_bent_plan_turning_like_an_aircraft():
+    # One zigzag plan flown for 30 s (6000 m): its vertices turn by more than the 30 degree limit, so the
+    # aircraft cannot fly it exactly; it follows it at most 30 degrees a second, staying near it.
     sc = quiet_scenario()
     mission = UavOnlinePathProblem(sc, control_period_s=30.0, max_time_s=30)
     opt = FixedPlan(0.3, zigzag=True)
     res = mission.run(opt)
     assert opt.calls == 1 and res.replans == 1
     path = res.plans[0].waypoints_m
+    assert turn_angles_deg(path).max() > 30.0 and not res.plans[0].feasible
     uav = rows_of(res, "uav0")
-    seg = np.hypot(*np.diff(path, axis=0).T)
-    vertex_arcs = np.cumsum(seg)[:-1]
-    assert np.sum(vertex_arcs < 6000.0) >= 2
-    assert np.all(turn_angles_deg(path) > 5.0)
-    cut = 0
-    for t in range(1, 31):
-        point, heading = _on_polyline(path, 200.0 * t)
-        assert uav[t, 1:3] == pytest.approx(point, abs=1e-6)
-        assert uav[t, 3] == pytest.approx(heading, abs=1e-9)
-        # Off the vertices the 200 m of arc are a straight 200 m chord.
-        chord = float(np.hypot(*(uav[t, 1:3] - uav[t - 1, 1:3])))
-        if np.any((vertex_arcs > 200.0 * (t - 1)) & (vertex_arcs < 200.0 * t)):
-            cut += chord < 200.0 - 1e-3  # the corner is cut inside the step
-        else:
-            assert chord == pytest.approx(200.0, rel=1e-12)
-    assert cut >= 2
+    turns = np.abs(wrap_deg(np.diff(uav[:, 3])))
+    assert turns.max() <= 30.0 + 1e-9 and turns.max() > 20.0
+    assert res.max_turn_deg == pytest.approx(turns.max()) and res.turn_violations == 0
+    assert res.guidance_saturated_s > 0
+    dev = np.array([d for _, n, *_, d in res.trajectory if n == "uav0"])
+    expect = [distance_to_path(p, path) for p in uav[:, 1:3]]
+    assert dev == pytest.approx(expect, abs=1e-9)
+    assert res.max_plan_deviation_m == pytest.approx(dev.max()) and 0 < dev.max() < 1500.0
+    assert np.all(np.hypot(*np.diff(uav[:, 1:3], axis=0).T) == pytest.approx(200.0, rel=1e-12))
     assert res.flown_length_m == pytest.approx(6000.0, rel=1e-12)
 
 
@@ -396,7 +339,8 @@ def test_numba_and_numpy_kernels_fly_the_same_mission():
     assert a.outcome == b.outcome == "timeout"
     assert [r[:2] for r in a.trajectory] == [r[:2] for r in b.trajectory]
     np.testing.assert_allclose(
-        np.array([r[2:] for r in a.trajectory]), np.array([r[2:] for r in b.trajectory]), rtol=0, atol=1e-6
+        np.array([r[2:] for r in a.trajectory]), np.array([r[2:] for r in b.trajectory]), rtol=0, atol=1e-6,
+        equal_nan=True,
     )
     assert [p.feasible for p in a.plans] == [p.feasible for p in b.plans]
     assert a.evaluations == b.evaluations

@@ -101,8 +101,15 @@ class Convex(Optimizer):
             raise BudgetExhausted(stop[0])
 
     def check_problem(self, problem: Any) -> None:
-        from problems.uav.planning import EqualStepProblem
+        from problems.uav.planning import EqualStepProblem, PlanProblem
 
+        # The relaxation's minorants and the restriction's clearance rows hold for disks at rest on a
+        # path of equal steps; under any other planning model the bound would not be certified.
+        if isinstance(problem, PlanProblem) and problem.encoding != "equal_step":
+            raise ConfigError(f"convex supports encoding=equal_step only, not encoding={problem.encoding}")
+        if isinstance(problem, PlanProblem) and problem.threat_model != "static":
+            raise ConfigError(f"convex supports threat_model=static only (its bounds hold for threats at "
+                              f"rest), not threat_model={problem.threat_model}")
         if not isinstance(problem, EqualStepProblem):
             raise ConfigError(f"convex solves plans of the UAV problem only (EqualStepProblem), "
                               f"not {type(problem).__name__}")

@@ -1,20 +1,28 @@
-"""The receding-horizon mission (SPEC section 6): replan, fly one control period, move the enemies."""
+"""The receding-horizon mission (SPEC sections 6 and 10).
+
+Every second: check for the end; if a plan is due, build the planning instance under the mission's
+planning model and solve it (:meth:`_Flight.replan`); let the enemies turn (:meth:`_Flight.turn_enemies`);
+fly UAV0 one step along its plan, turning like an aircraft (:meth:`_Flight.fly`); move the enemies and
+check for contact in continuous time (:meth:`_Flight.move_enemies`).
+"""
 
 from __future__ import annotations
 
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from problems.uav import kernel_numpy, models
 from problems.uav.geometry import wrap_deg
-from problems.uav.planning import EqualStepProblem
+from problems.uav.guidance import PursuitGuidance, distance_to_path, point_at
+from problems.uav.planning import EqualStepProblem, HeadingProblem, PlanProblem
 from problems.uav.scenario import Scenario
-from problems.uav.simulation import closest_approach, fly_polyline, move_reflecting
+from problems.uav.simulation import Track, closest_approach, fly_straight, move_reflecting
 
 OUTCOMES = ("success", "shot_down", "timeout")
 
@@ -34,9 +42,80 @@ class _Optimizer(Protocol):
     ) -> _Result: ...
 
 
+@dataclass(frozen=True)
+class PlanningModel:
+    """How each plan sees the world (SPEC section 10); every field is a ``problem.`` key of the app.
+
+    threat_model : ``static`` (the paper), ``predicted`` or ``robust`` (see :mod:`problems.uav.models`).
+    target_model : ``current`` (the paper: aim at the target) or ``predicted`` (aim where it can first be
+        had in range; the current position when it flies away too fast for that).
+    horizon_m : plan at most this far toward the aim point; ``None`` plans all the way (the paper).
+    encoding : ``equal_step`` (the paper) or ``heading`` (turns at a fixed step of ``heading_step_m``).
+    heading_step_m : the step length of the heading encoding, metres.
+    fallback : ``none`` (fly whatever the optimizer returns, the paper) or ``evasive``: when the plan
+        would enter a threat disk (or leave the airspace) within the next ``fallback_horizon_s`` seconds
+        under ``fallback_threat_model`` (default: the planning model), fly the least violating of it and a
+        set of evasive manoeuvres over that window instead (see :func:`evasive_manoeuvres`).
+    threat_margin_m : added to every threat radius when planning (never when checking for a hit).
+    robust_horizon_s : the ``robust`` model grows the disks up to this plan time only (``None``: always).
+    warm_start : hand the optimizer the previous plan, carried over to the new state, as a starting
+        point (for optimizers that take one; see ``metaopt.Optimizer.minimize``).
+    """
+
+    threat_model: str = "static"
+    target_model: str = "current"
+    horizon_m: float | None = None
+    encoding: str = "equal_step"
+    heading_step_m: float = 1000.0
+    fallback: str = "none"
+    fallback_horizon_s: float = 10.0
+    fallback_threat_model: str | None = None
+    threat_margin_m: float = 0.0
+    robust_horizon_s: float | None = None
+    warm_start: bool = False
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("threat_model", models.THREAT_MODELS), ("target_model", models.TARGET_MODELS),
+                              ("encoding", models.ENCODINGS), ("fallback", models.FALLBACKS)):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(f"{name}={value!r}: allowed values are {', '.join(allowed)}")
+        if self.fallback_threat_model not in (None, *models.THREAT_MODELS):
+            raise ValueError(f"fallback_threat_model={self.fallback_threat_model!r}: allowed values are "
+                             f"{', '.join(models.THREAT_MODELS)} or null (the planning model)")
+        if self.horizon_m is not None and not (_real(self.horizon_m) and 0 < self.horizon_m < math.inf):
+            raise ValueError(f"horizon_m={self.horizon_m!r}: must be a positive number of metres or null")
+        if not (_real(self.heading_step_m) and 0 < self.heading_step_m < math.inf):
+            raise ValueError(f"heading_step_m={self.heading_step_m!r}: must be a positive number of metres")
+        if not (_real(self.fallback_horizon_s) and 1 <= self.fallback_horizon_s <= 600):
+            raise ValueError(f"fallback_horizon_s={self.fallback_horizon_s!r}: must be a number of seconds "
+                             "in [1, 600]")
+        if self.robust_horizon_s is not None and not (
+                _real(self.robust_horizon_s) and 0 < self.robust_horizon_s < math.inf):
+            raise ValueError(f"robust_horizon_s={self.robust_horizon_s!r}: must be a positive number of "
+                             "seconds or null")
+        if not (_real(self.threat_margin_m) and 0 <= self.threat_margin_m < math.inf):
+            raise ValueError(f"threat_margin_m={self.threat_margin_m!r}: must be a finite number >= 0")
+        if not isinstance(self.warm_start, (bool, np.bool_)):
+            raise ValueError(f"warm_start={self.warm_start!r}: must be true or false")
+
+
+def _real(x: Any) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) \
+        and not math.isnan(x)
+
+
+# The paper's planning model exactly (problem=paper_literal).
+PAPER_MODEL = PlanningModel()
+
+
 @dataclass
 class PlanRecord:
-    """One replan: when, the planned waypoints ``(m + 2, 2)`` in metres, and what it cost to find."""
+    """One replan: when, the planned waypoints ``(K, 2)`` in metres, and what it cost to find.
+
+    ``flown`` is ``plan`` or the name of the evasive manoeuvre flown instead; ``flown_path_m`` is what
+    the aircraft followed. ``robust_feasible`` says whether the plan holds under the ``robust`` model too.
+    """
 
     t_s: float
     waypoints_m: NDArray[np.float64]
@@ -49,23 +128,34 @@ class PlanRecord:
     wall_s: float
     distance_to_target_m: float
     stop_reason: str = ""
+    flown: str = "plan"
+    robust_feasible: bool = False
+    flown_path_m: NDArray[np.float64] | None = None
     extra: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
 class MissionResult:
-    """What a mission produced. ``trajectory`` rows are ``(t_s, aircraft, x_m, y_m, heading_deg)``."""
+    """What a mission produced.
+
+    ``trajectory`` rows are ``(t_s, aircraft, x_m, y_m, heading_deg, plan_deviation_m)``; the deviation
+    (UAV0's distance from the path it was following) is NaN for the other aircraft.
+    """
 
     outcome: str
     terminal_time_s: float
-    trajectory: list[tuple[float, str, float, float, float]]
+    trajectory: list[tuple[float, str, float, float, float, float]]
     plans: list[PlanRecord]
     min_threat_clearance_m: float
     max_turn_deg: float
     turn_violations: int  # seconds whose heading change exceeded the turn limit
     flown_length_m: float
+    max_plan_deviation_m: float = 0.0
+    mean_plan_deviation_m: float = 0.0
+    guidance_saturated_s: int = 0  # seconds in which the turn limit cut the guidance command short
+    planning: dict[str, Any] = field(default_factory=dict)
     first_plan: Any = None  # the optimizer's full result for the plan at t = 0 (with its history)
-    first_problem: EqualStepProblem | None = None
+    first_problem: PlanProblem | None = None
 
     @property
     def evaluations(self) -> int:
@@ -75,9 +165,33 @@ class MissionResult:
     def replans(self) -> int:
         return len(self.plans)
 
+    @property
+    def fallbacks(self) -> int:
+        """Replans whose plan was replaced by an evasive manoeuvre."""
+        return sum(p.flown != "plan" for p in self.plans)
+
+
+def evasive_manoeuvres(position_m: NDArray[np.float64], heading_deg: float, speed_m_s: float,
+                       max_turn_deg: float, horizon_s: float) -> dict[str, NDArray[np.float64]]:
+    """Flyable escape paths from the current state, one waypoint per second for ``horizon_s`` seconds:
+    straight on, and turns at the limit to either side held for 1 to 6 seconds (up to 180 degrees at
+    30 degrees per second), then straight. Returns ``{name: (K, 2) world points}``."""
+    steps = int(math.ceil(horizon_s))
+    k = np.arange(1, steps + 1)
+    out: dict[str, NDArray[np.float64]] = {}
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        for held in range(0, 7):
+            if held == 0 and side == "right":
+                continue
+            name = "straight" if held == 0 else f"{side}_{held * max_turn_deg:g}"
+            headings = np.radians(heading_deg + sign * max_turn_deg * np.minimum(k, held))
+            legs = speed_m_s * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+            out[name] = np.vstack([position_m, position_m + np.cumsum(legs, axis=0)])
+    return out
+
 
 class UavOnlinePathProblem:
-    """The online problem: at every replanning time build an :class:`EqualStepProblem` and solve it.
+    """The online problem: at every replanning time build a plan under the planning model and solve it.
 
     Parameters
     ----------
@@ -85,10 +199,10 @@ class UavOnlinePathProblem:
     control_period_s : how long UAV0 flies one plan before replanning; a positive multiple of the
         scenario's time step.
     max_time_s : the mission times out when it has not succeeded by then (a multiple of the step).
-    n_points : stations per plan (the dimension of each plan).
-    threat_margin_m : added to every threat radius when planning (not when checking for a hit);
-        0 is the paper. Plans treat threats as fixed, so a margin buys room for their motion.
-    **problem_options : passed to every :class:`EqualStepProblem` (yaw unit, start-heading constraint...).
+    n_points : the dimension of each plan (stations or turns).
+    planning : the planning model (default: the paper's, :data:`PAPER_MODEL`); its fields may also be
+        given one by one as keywords (``threat_model="robust"``), as the app does.
+    **problem_options : passed to every plan problem (yaw unit, start-heading constraint, kernel...).
     """
 
     def __init__(
@@ -97,27 +211,31 @@ class UavOnlinePathProblem:
         control_period_s: float = 1.0,
         max_time_s: float = 300.0,
         n_points: int = 9,
-        threat_margin_m: float = 0.0,
+        *,
+        planning: PlanningModel | None = None,
         **problem_options: Any,
     ) -> None:
         dt = scenario.time_step_s
-        steps = control_period_s / dt
-        if control_period_s <= 0 or abs(steps - round(steps)) > 1e-9:
-            raise ValueError(
-                f"control_period_s={control_period_s}: must be a positive multiple of {dt} s"
-            )
-        max_steps = max_time_s / dt
-        if max_time_s <= 0 or abs(max_steps - round(max_steps)) > 1e-9:
-            raise ValueError(f"max_time_s={max_time_s}: must be a positive multiple of {dt} s")
+        if not _real(control_period_s) or not 0 < control_period_s < math.inf \
+                or abs(control_period_s / dt - round(control_period_s / dt)) > 1e-9:
+            raise ValueError(f"control_period_s={control_period_s}: must be a positive multiple of {dt} s")
+        if not _real(max_time_s) or not 0 < max_time_s < math.inf \
+                or abs(max_time_s / dt - round(max_time_s / dt)) > 1e-9:
+            raise ValueError(f"max_time_s={max_time_s}: must be a positive finite multiple of {dt} s")
+        if isinstance(n_points, bool) or not _real(n_points) or int(n_points) != n_points or n_points < 1:
+            raise ValueError(f"n_points={n_points!r}: must be a positive integer")
         self.scenario = scenario
         self.control_period_s = float(control_period_s)
-        self.steps_per_plan = int(round(steps))
-        if threat_margin_m < 0:
-            raise ValueError(f"threat_margin_m={threat_margin_m}: must be >= 0")
+        self.steps_per_plan = int(round(control_period_s / dt))
         self.max_time_s = float(max_time_s)
         self.n_points = int(n_points)
-        self.threat_margin_m = float(threat_margin_m)
+        names = {f.name for f in fields(PlanningModel)}
+        chosen = {k: problem_options.pop(k) for k in list(problem_options) if k in names}
+        self.planning = replace(planning or PAPER_MODEL, **chosen)
+        self.threat_margin_m = self.planning.threat_margin_m
         self.problem_options = dict(problem_options)
+        self.max_turn_deg = float(self.problem_options.get("max_turn_deg", 30.0))
+        self.guidance = PursuitGuidance(self.max_turn_deg)
         # Fail on bad options now rather than at the first replan, and load the compiled kernel now so
         # that compilation is not charged to the first plan's wall time.
         first = self.instance(*self.initial_state())
@@ -136,22 +254,46 @@ class UavOnlinePathProblem:
         )
         return pos, vel
 
+    def aim(self, positions_m: NDArray[np.float64],
+            velocities_m_s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The point a plan made in this state heads for (before the horizon cuts it short)."""
+        sc = self.scenario
+        if self.planning.target_model == "current":
+            return positions_m[1].copy()
+        point, _ = models.aim_point(positions_m[0], sc.uav.speed_m_s, positions_m[1], velocities_m_s[1],
+                                    sc.uav.radius_m, sc.half_width_m)
+        return point
+
     def instance(
         self, positions_m: NDArray[np.float64], velocities_m_s: NDArray[np.float64],
-        uav_heading_deg: float | None = None,
-    ) -> EqualStepProblem:
-        """The plan to solve for the given state (rows in :attr:`Scenario.aircraft` order)."""
+        uav_heading_deg: float | None = None, t_s: float = 0.0, threat_model: str | None = None,
+    ) -> PlanProblem:
+        """The plan to solve for the given state (rows in :attr:`Scenario.aircraft` order) at mission
+        time ``t_s``; ``threat_model`` overrides the model's (to check a plan under another one)."""
         sc = self.scenario
+        pm = self.planning
         if uav_heading_deg is None:
             uav_heading_deg = math.degrees(math.atan2(velocities_m_s[0, 1], velocities_m_s[0, 0]))
+        # An evasive manoeuvre can take UAV0 out of the airspace: it then plans from the nearest point of
+        # the airspace, which the guidance steers it back toward.
+        start = np.clip(positions_m[0], -sc.half_width_m, sc.half_width_m)
+        end = models.plan_end(start, self.aim(positions_m, velocities_m_s), pm.horizon_m)
         threats = [
-            (positions_m[2 + j, 0], positions_m[2 + j, 1], a.radius_m + self.threat_margin_m)
+            (positions_m[2 + j, 0], positions_m[2 + j, 1], a.radius_m + pm.threat_margin_m)
             for j, a in enumerate(sc.threats)
         ]
-        return EqualStepProblem(
-            positions_m[0], positions_m[1], uav_heading_deg, threats, self.n_points,
-            half_width_m=sc.half_width_m, **self.problem_options,
-        )
+        options: dict[str, Any] = {
+            "threat_velocities_m_s": velocities_m_s[2:], "threat_model": threat_model or pm.threat_model,
+            "speed_m_s": sc.uav.speed_m_s, "half_width_m": sc.half_width_m,
+            "enemy_turns": models.EnemyTurnRule.at(t_s, sc.turn_interval_s, sc.max_yaw_change_deg,
+                                                   sc.half_width_m),
+            "robust_horizon_s": pm.robust_horizon_s,
+            **self.problem_options,
+        }
+        if pm.encoding == "heading":
+            return HeadingProblem(start, end, uav_heading_deg, threats, self.n_points,
+                                  step_m=pm.heading_step_m, **options)
+        return EqualStepProblem(start, end, uav_heading_deg, threats, self.n_points, **options)
 
     def run(
         self,
@@ -160,7 +302,7 @@ class UavOnlinePathProblem:
         seed: int = 0,
         scenario_seed: int = 0,
         on_plan: Callable[[PlanRecord], None] | None = None,
-        reference: Callable[[EqualStepProblem], dict[str, float]] | None = None,
+        reference: Callable[[PlanProblem], dict[str, float]] | None = None,
     ) -> MissionResult:
         """Fly the mission with ``optimizer`` replanning every control period.
 
@@ -170,109 +312,250 @@ class UavOnlinePathProblem:
         wall time); the floats it returns (e.g. ``{"lower_bound": ...}``) are merged into the plan's
         ``extra``.
         """
-        sc = self.scenario
-        dt = sc.time_step_s
-        names = [a.name for a in sc.aircraft]
-        radii = np.array([a.radius_m for a in sc.threats])
-        speeds = np.array([a.speed_m_s for a in sc.aircraft])
-        plan_seeds = np.random.SeedSequence(seed)
-        enemy_rng = np.random.default_rng(np.random.SeedSequence(scenario_seed))
-        turn_every = int(round(sc.turn_interval_s / dt))
-
-        pos, vel = self.initial_state()
-        heading = np.array([a.heading_deg for a in sc.aircraft])
-        trajectory: list[tuple[float, str, float, float, float]] = []
-        plans: list[PlanRecord] = []
-        first_plan = None
-        first_problem = None
-        path = None
-        flown_on_path = 0.0
-        min_clearance = math.inf
-        flown_length = 0.0
-        outcome = "timeout"
-        terminal = self.max_time_s
-
-        def record(t: float, p: NDArray[np.float64]) -> None:
-            for i, name in enumerate(names):
-                trajectory.append((t, name, float(p[i, 0]), float(p[i, 1]), float(heading[i])))
-
-        step = 0
+        flight = _Flight(self, seed, scenario_seed)
         while True:
-            t = step * dt
-            record(t, pos)
-            distance = float(np.hypot(*(pos[1] - pos[0])))
-            if distance <= sc.uav.radius_m:
-                outcome, terminal = "success", t
+            flight.record()
+            if flight.finished():
                 break
-            if t >= self.max_time_s - 1e-9:
-                outcome, terminal = "timeout", t
-                break
-            if step % self.steps_per_plan == 0:
-                problem = self.instance(pos, vel, heading[0])
-                rng = np.random.default_rng(plan_seeds.spawn(1)[0])
-                t0 = time.perf_counter()
-                res = optimizer.minimize(problem, budget, rng)
-                wall = time.perf_counter() - t0
-                x = np.asarray(res.x, dtype=float).reshape(1, -1)
-                path = problem.waypoints(x)[0]
-                flown_on_path = 0.0
-                rec = PlanRecord(
-                    t_s=t, waypoints_m=path, objective=float(res.objective),
-                    violation=float(res.violation), paper_cost=float(problem.paper_cost(x)[0]),
-                    feasible=bool(res.feasible), evaluations=int(res.evaluations),
-                    iterations=int(res.iterations), wall_s=wall, distance_to_target_m=distance,
-                    stop_reason=str(getattr(res, "stop_reason", "")),
-                    extra=dict(getattr(res, "extra", {}) or {}),
-                )
-                if reference is not None:
-                    rec.extra.update(reference(problem))
-                plans.append(rec)
-                if first_plan is None:
-                    first_plan, first_problem = res, problem
+            if flight.step % self.steps_per_plan == 0:
+                rec = flight.replan(optimizer, budget, reference)
                 if on_plan is not None:
                     on_plan(rec)
-
-            # Enemies change course every turn_interval_s, before flying the next step.
-            if step > 0 and step % turn_every == 0:
-                change = enemy_rng.uniform(-sc.max_yaw_change_deg, sc.max_yaw_change_deg, len(names) - 1)
-                heading[1:] = heading[1:] + change
-                rad = np.radians(heading[1:])
-                vel[1:, 0] = speeds[1:] * np.cos(rad)
-                vel[1:, 1] = speeds[1:] * np.sin(rad)
-
-            assert path is not None
-            uav_track, flown_on_path, uav_heading = fly_polyline(
-                path, flown_on_path, speeds[0] * dt, speeds[0]
-            )
-            flown_length += float(np.sum(np.hypot(*np.diff(uav_track.points_m, axis=0).T)))
-            new_pos = pos.copy()
-            new_pos[0] = uav_track.points_m[-1]
-            vel[0] = speeds[0] * np.array(
-                [math.cos(math.radians(uav_heading)), math.sin(math.radians(uav_heading))]
-            )
-            heading[0] = uav_heading
-            contact: float | None = None
-            for i in range(1, len(names)):
-                track, vel[i] = move_reflecting(pos[i], vel[i], dt, sc.half_width_m)
-                new_pos[i] = track.points_m[-1]
-                heading[i] = math.degrees(math.atan2(vel[i, 1], vel[i, 0]))
-                if i >= 2:
-                    d, c = closest_approach(uav_track, track, radii[i - 2])
-                    min_clearance = min(min_clearance, d - radii[i - 2])
-                    if c is not None and (contact is None or c < contact):
-                        contact = c
-            pos = new_pos
-            step += 1
-            if contact is not None:
-                outcome, terminal = "shot_down", t + contact
-                record(step * dt, pos)
+            flight.turn_enemies()
+            uav_track = flight.fly()
+            if flight.move_enemies(uav_track):
                 break
+        return flight.result()
 
-        uav_headings = [row[4] for row in trajectory if row[1] == names[0]]
-        turns = np.abs(wrap_deg(np.diff(uav_headings))) if len(uav_headings) > 1 else np.zeros(1)
-        return MissionResult(
-            outcome=outcome, terminal_time_s=float(terminal), trajectory=trajectory, plans=plans,
-            min_threat_clearance_m=float(min_clearance), max_turn_deg=float(turns.max(initial=0.0)),
-            turn_violations=int(np.sum(turns > self.problem_options.get("max_turn_deg", 30.0) + 1e-9)),
-            flown_length_m=flown_length, first_plan=first_plan, first_problem=first_problem,
+    def fly_path(self, path_m: NDArray[np.float64], scenario_seed: int = 0) -> MissionResult:
+        """Fly one fixed world path ``(K, 2)`` from UAV0's start, with no replanning, through the same
+        simulator as :meth:`run` (guidance, enemies, contact checks): how a path found offline, such as
+        the clairvoyant ceiling's, is audited. A path of one waypoint per second of flight whose heading
+        changes by at most the turn limit per second is flown exactly."""
+        path = np.asarray(path_m, dtype=float)
+        flight = _Flight(self, 0, scenario_seed)
+        if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2 or not np.all(np.isfinite(path)):
+            raise ValueError(f"path_m: shape {path.shape}, expected (K >= 2, 2) finite points in metres")
+        if not np.allclose(path[0], flight.pos[0]):
+            raise ValueError(f"path_m starts at {path[0].tolist()}, not at UAV0's start "
+                             f"{flight.pos[0].tolist()}")
+        flight.path = path
+        while True:
+            flight.record()
+            if flight.finished():
+                break
+            flight.turn_enemies()
+            uav_track = flight.fly()
+            if flight.move_enemies(uav_track):
+                break
+        return flight.result()
+
+
+class _Flight:
+    """The state of one mission as it is flown; each method is one step of the loop, in order."""
+
+    def __init__(self, mission: UavOnlinePathProblem, seed: int, scenario_seed: int) -> None:
+        sc = mission.scenario
+        self.mission = mission
+        self.sc = sc
+        self.dt = sc.time_step_s
+        self.names = [a.name for a in sc.aircraft]
+        self.radii = np.array([a.radius_m for a in sc.threats])
+        self.speeds = np.array([a.speed_m_s for a in sc.aircraft])
+        self.plan_seeds = np.random.SeedSequence(seed)
+        self.enemy_rng = np.random.default_rng(np.random.SeedSequence(scenario_seed))
+        self.turn_every = int(round(sc.turn_interval_s / self.dt))
+        self.pos, self.vel = mission.initial_state()
+        self.heading = np.array([a.heading_deg for a in sc.aircraft])
+        self.step = 0
+        self.trajectory: list[tuple[float, str, float, float, float, float]] = []
+        self.plans: list[PlanRecord] = []
+        self.first_plan: Any = None
+        self.first_problem: PlanProblem | None = None
+        self.path: NDArray[np.float64] | None = None  # what UAV0 follows
+        self.progress_m = 0.0
+        self.deviation_m = 0.0
+        self.deviations: list[float] = []
+        self.saturated = 0
+        self.min_clearance = math.inf
+        self.flown_length = 0.0
+        self.outcome, self.terminal = "timeout", mission.max_time_s
+
+    @property
+    def t(self) -> float:
+        return self.step * self.dt
+
+    def record(self) -> None:
+        for i, name in enumerate(self.names):
+            dev = self.deviation_m if i == 0 else math.nan
+            self.trajectory.append((self.t, name, float(self.pos[i, 0]), float(self.pos[i, 1]),
+                                    float(self.heading[i]), dev))
+
+    def finished(self) -> bool:
+        """Success (the target within UAV0's missile range at a step) or timeout."""
+        if float(np.hypot(*(self.pos[1] - self.pos[0]))) <= self.sc.uav.radius_m:
+            self.outcome, self.terminal = "success", self.t
+            return True
+        if self.t >= self.mission.max_time_s - 1e-9:
+            self.outcome, self.terminal = "timeout", self.t
+            return True
+        return False
+
+    def replan(self, optimizer: _Optimizer, budget: Any,
+               reference: Callable[[PlanProblem], dict[str, float]] | None) -> PlanRecord:
+        """Build the plan for the current state, solve it, and choose what to fly."""
+        m = self.mission
+        problem = m.instance(self.pos, self.vel, self.heading[0], self.t)
+        rng = np.random.default_rng(self.plan_seeds.spawn(1)[0])
+        kwargs: dict[str, Any] = {}
+        if m.planning.warm_start and self.path is not None:
+            kwargs["x0"] = problem.encode(self._remaining_path())[None]
+        t0 = time.perf_counter()
+        res = optimizer.minimize(problem, budget, rng, **kwargs)
+        wall = time.perf_counter() - t0
+        x = np.asarray(res.x, dtype=float).reshape(1, -1)
+        plan = problem.waypoints(x)[0]
+        if m.planning.threat_model == "robust":
+            robust_ok = bool(res.feasible)
+        else:
+            robust_ok = bool(m.instance(self.pos, self.vel, self.heading[0], self.t, "robust")
+                             .evaluate(x).violation[0] == 0.0)
+        flown, path = "plan", plan
+        if m.planning.fallback == "evasive":
+            flown, path = self._safest(problem, plan)
+        rec = PlanRecord(
+            t_s=self.t, waypoints_m=plan, objective=float(res.objective), violation=float(res.violation),
+            paper_cost=float(problem.paper_cost(x)[0]), feasible=bool(res.feasible),
+            evaluations=int(res.evaluations), iterations=int(res.iterations), wall_s=wall,
+            distance_to_target_m=float(np.hypot(*(self.pos[1] - self.pos[0]))),
+            stop_reason=str(getattr(res, "stop_reason", "")), flown=flown, robust_feasible=robust_ok,
+            flown_path_m=path, extra=dict(getattr(res, "extra", {}) or {}),
         )
+        if reference is not None:
+            rec.extra.update(reference(problem))
+        self.plans.append(rec)
+        if self.first_plan is None:
+            self.first_plan, self.first_problem = res, problem
+        self.path, self.progress_m, self.deviation_m = path, 0.0, 0.0
+        return rec
+
+    def _remaining_path(self) -> NDArray[np.float64]:
+        """The path being followed, from UAV0's position on (where a warm start picks it up)."""
+        assert self.path is not None
+        cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(self.path, axis=0).T))])
+        ahead = self.path[cum > self.progress_m + 1e-9]
+        return np.vstack([self.pos[0], ahead]) if len(ahead) else np.vstack([self.pos[0], self.path[-1:]])
+
+    def _safest(self, problem: PlanProblem, plan: NDArray[np.float64]) -> tuple[str, NDArray[np.float64]]:
+        """The plan if it is clear over the fallback window under the fallback's threat model, else the
+        least violating of it and the evasive manoeuvres over that window (the plan wins ties)."""
+        m = self.mission
+        pm = m.planning
+        if pm.fallback_threat_model not in (None, problem.threat_model):
+            problem = m.instance(self.pos, self.vel, self.heading[0], self.t, pm.fallback_threat_model)
+        if path_violation(problem, [plan], pm.fallback_horizon_s)[0] == 0.0:
+            return "plan", plan
+        candidates = {"plan": plan, **evasive_manoeuvres(self.pos[0], float(self.heading[0]), self.speeds[0],
+                                                         m.max_turn_deg, pm.fallback_horizon_s)}
+        names = list(candidates)
+        viol = path_violation(problem, [candidates[k] for k in names], pm.fallback_horizon_s)
+        best = names[int(np.argmin(viol))]  # argmin keeps the first of equals: the plan
+        return best, candidates[best]
+
+    def turn_enemies(self) -> None:
+        """Enemies change course every turn interval, before flying the next step (SPEC section 2)."""
+        if self.step > 0 and self.step % self.turn_every == 0:
+            sc = self.sc
+            change = self.enemy_rng.uniform(-sc.max_yaw_change_deg, sc.max_yaw_change_deg,
+                                            len(self.names) - 1)
+            self.heading[1:] = self.heading[1:] + change
+            rad = np.radians(self.heading[1:])
+            self.vel[1:, 0] = self.speeds[1:] * np.cos(rad)
+            self.vel[1:, 1] = self.speeds[1:] * np.sin(rad)
+
+    def fly(self) -> Track:
+        """UAV0 flies one step: the guidance's heading, straight, at its speed."""
+        assert self.path is not None
+        step_m = self.speeds[0] * self.dt
+        cmd = self.mission.guidance.command(self.path, self.pos[0], float(self.heading[0]), self.progress_m,
+                                            step_m)
+        self.saturated += cmd.saturated
+        track = fly_straight(self.pos[0], cmd.heading_deg, self.speeds[0], self.dt)
+        self.heading[0] = cmd.heading_deg
+        self.vel[0] = self.speeds[0] * np.array([math.cos(math.radians(cmd.heading_deg)),
+                                                 math.sin(math.radians(cmd.heading_deg))])
+        self.progress_m = cmd.progress_m
+        self.flown_length += step_m
+        return track
+
+    def move_enemies(self, uav_track: Track) -> bool:
+        """The enemies fly one step (reflecting at the border); returns whether UAV0 was hit on the way."""
+        new_pos = self.pos.copy()
+        new_pos[0] = uav_track.points_m[-1]
+        contact: float | None = None
+        for i in range(1, len(self.names)):
+            track, self.vel[i] = move_reflecting(self.pos[i], self.vel[i], self.dt, self.sc.half_width_m)
+            new_pos[i] = track.points_m[-1]
+            self.heading[i] = math.degrees(math.atan2(self.vel[i, 1], self.vel[i, 0]))
+            if i >= 2:
+                r = self.radii[i - 2]
+                d, c = closest_approach(uav_track, track, r)
+                self.min_clearance = min(self.min_clearance, d - r)
+                if c is not None and (contact is None or c < contact):
+                    contact = c
+        t = self.t
+        self.pos = new_pos
+        self.step += 1
+        assert self.path is not None
+        self.deviation_m = distance_to_path(self.pos[0], self.path)
+        self.deviations.append(self.deviation_m)
+        if contact is not None:
+            self.outcome, self.terminal = "shot_down", t + contact
+            self.record()
+            return True
+        return False
+
+    def result(self) -> MissionResult:
+        uav_headings = [row[4] for row in self.trajectory if row[1] == self.names[0]]
+        turns = np.abs(wrap_deg(np.diff(uav_headings))) if len(uav_headings) > 1 else np.zeros(1)
+        devs = np.array(self.deviations) if self.deviations else np.zeros(1)
+        return MissionResult(
+            outcome=self.outcome, terminal_time_s=float(self.terminal), trajectory=self.trajectory,
+            plans=self.plans, min_threat_clearance_m=float(self.min_clearance),
+            max_turn_deg=float(turns.max(initial=0.0)),
+            turn_violations=int(np.sum(turns > self.mission.max_turn_deg + 1e-9)),
+            flown_length_m=self.flown_length, max_plan_deviation_m=float(devs.max()),
+            mean_plan_deviation_m=float(devs.mean()), guidance_saturated_s=int(self.saturated),
+            planning=asdict(self.mission.planning), first_plan=self.first_plan,
+            first_problem=self.first_problem,
+        )
+
+
+def path_violation(problem: PlanProblem, paths_m: list[NDArray[np.float64]],
+                   horizon_s: float) -> NDArray[np.float64]:
+    """Threat and airspace violation of world paths over their first ``horizon_s`` seconds of flight
+    under ``problem``'s threat model (each path continued straight past its end), shape ``(len(paths),)``.
+
+    The same normalised excesses as the plan's violation: ``(r - d) / r`` per segment and threat inside a
+    disk, distance outside the airspace over its half width per waypoint.
+    """
+    speed = problem.speed_m_s
+    reach = speed * horizon_s
+    vel = problem.threat_velocities_m_s
+    if problem.threat_model == "static":
+        vel = 0.0 * vel
+    tiny = np.finfo(float).tiny
+    out = np.zeros(len(paths_m))
+    for k, path in enumerate(paths_m):
+        seg = np.diff(path, axis=0)
+        cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+        # the path's own vertices inside the horizon, one point a second, and the horizon's end
+        arcs = np.union1d(cum[cum < reach], np.linspace(0.0, reach, int(math.ceil(horizon_s)) + 1))
+        pts = np.stack([point_at(path, float(a)) for a in arcs])
+        d = kernel_numpy.segment_threat_distances(
+            pts[None, :, 0], pts[None, :, 1], arcs[None] / speed, problem.threats, vel,
+            problem.cost_params.deviation, problem.cost_params.threat_mode)[:, 0]
+        r = problem.threats[:, 2:3]
+        out[k] = np.where(d <= r, np.maximum((r - d) / r, tiny), 0.0).sum()
+        out[k] += (models.outside_distance_m(pts, problem.half_width_m) / problem.half_width_m).sum()
+    return out

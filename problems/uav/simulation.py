@@ -1,5 +1,5 @@
-"""Kinematics of the mission: straight flight with reflection at the border, flight along a planned
-polyline, and the closest approach of two piecewise-linear motions in continuous time (SPEC 2 and 6).
+"""Kinematics of the mission: straight flight (with reflection at the border for the enemies), and the
+closest approach of two piecewise-linear motions in continuous time (SPEC 2 and 6).
 
 A motion over one time step is a :class:`Track`: breakpoint times (starting at 0) and the positions at
 those times; the aircraft moves linearly between breakpoints.
@@ -71,34 +71,14 @@ def move_reflecting(
     return Track(np.array(times), np.array(points)), vel
 
 
-def fly_polyline(
-    path_m: NDArray[np.float64], flown_m: float, distance_m: float, speed_m_s: float
-) -> tuple[Track, float, float]:
-    """Advance ``distance_m`` along the polyline ``path_m`` ``(K, 2)`` from arc length ``flown_m``.
-
-    Vertices reached on the way become breakpoints. Flight stops at the last vertex if the path ends
-    first (the aircraft then hovers there for the rest of the step; a plan ends at the target, at least
-    5000 m away while the mission runs, so this only happens with control periods over about 25 s).
-    Returns the track, the new arc length and the track angle (degrees) of the segment the
-    aircraft is on at the end (the last segment's if the path is exhausted).
-    """
-    seg = np.diff(path_m, axis=0)
-    seg_len = np.hypot(seg[:, 0], seg[:, 1])
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    end = min(flown_m + distance_m, float(cum[-1]))
-    # Arc lengths at which the motion bends: the current one, each vertex passed, the end.
-    inner = cum[(cum > flown_m) & (cum < end)]
-    arcs = np.concatenate([[flown_m], inner, [end]])
-    points = np.stack([np.interp(arcs, cum, path_m[:, c]) for c in range(2)], axis=-1)
-    times = (arcs - flown_m) / speed_m_s
-    duration = distance_m / speed_m_s
-    if times[-1] < duration:  # the path ended early: hover at its end for the rest of the step
-        times = np.append(times, duration)
-        points = np.vstack([points, points[-1]])
-    k = int(np.searchsorted(cum, end, side="right")) - 1
-    k = min(max(k, 0), len(seg) - 1)
-    heading = math.degrees(math.atan2(seg[k, 1], seg[k, 0]))
-    return Track(times, points), end, heading
+def fly_straight(
+    position_m: NDArray[np.float64], heading_deg: float, speed_m_s: float, duration_s: float
+) -> Track:
+    """Straight flight at constant heading and speed for ``duration_s`` (UAV0 within one time step)."""
+    rad = math.radians(heading_deg)
+    start = np.asarray(position_m, dtype=float)
+    end = start + speed_m_s * duration_s * np.array([math.cos(rad), math.sin(rad)])
+    return Track(np.array([0.0, duration_s]), np.stack([start, end]))
 
 
 def closest_approach(a: Track, b: Track, radius_m: float) -> tuple[float, float | None]:

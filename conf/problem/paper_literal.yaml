@@ -1,0 +1,26 @@
+# The paper's mission under the paper's planning model exactly (SPEC sections 1-6): every plan holds the
+# threats where they are, heads for the target's current position, reaches all the way to it in the
+# equal-step encoding, and is flown as it is (no fallback). UAV0 still turns like an aircraft in flight.
+defaults:
+  - /schema/problem/mission@_here_
+  - _self_
+
+name: paper_literal
+n_points: 9                     # D, stations per plan
+control_period_s: 1.0
+max_time_s: 300.0
+yaw_unit: deg                   # deg (paper) | rad
+start_heading_constraint: true  # false restores the paper (no limit on the first turn)
+normalized: false               # lengths / |ST| and turns / limit in the objective
+kernel: auto                    # auto | numba | numpy
+threat_model: static            # static | predicted | robust
+target_model: current           # current | predicted
+horizon_m: null                 # metres toward the aim point; null: all the way
+encoding: equal_step            # equal_step | heading
+heading_step_m: 1000.0          # step of the heading encoding, metres
+fallback: none                  # none | evasive
+fallback_horizon_s: 10.0        # window of the evasive fallback, seconds
+fallback_threat_model: null     # model of the fallback's check; null: the planning model
+robust_horizon_s: null          # robust disks stop growing after this plan time; null: never
+threat_margin_m: 0.0            # added to threat radii when planning (not when checking hits)
+warm_start: false               # start each search from the previous plan
