@@ -423,3 +423,15 @@ def test_planning_model_rejects_bad_values_in_one_line(kw, match):
     assert "\n" not in str(e.value)
     with pytest.raises(ValueError, match=list(kw)[0]):
         UavOnlinePathProblem(Scenario.paper(), **kw)
+
+
+def test_enemy_future_is_what_the_mission_flies():
+    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=40)
+    future = mission.enemy_future(scenario_seed=7)
+    res = mission.run(_Straight(), scenario_seed=7)
+    flown = {n: np.array([(x, y) for t, m, x, y, *_ in res.trajectory if m == n]) for n in
+             ("target", "threat1", "threat2", "threat3")}
+    for k in range(int(res.terminal_time_s)):
+        for i, name in enumerate(("target", "threat1", "threat2", "threat3")):
+            assert future[k][i].points_m[0] == pytest.approx(flown[name][k])
+            assert future[k][i].points_m[-1] == pytest.approx(flown[name][k + 1])

@@ -327,6 +327,19 @@ class UavOnlinePathProblem:
                 break
         return flight.result()
 
+    def enemy_future(self, scenario_seed: int = 0, duration_s: float | None = None) -> list[list[Track]]:
+        """The enemies' motion, which no plan changes: for each time step, one :class:`Track` per enemy
+        (target first, then the threats), each spanning that step with its reflections as breakpoints.
+        The same draws as :meth:`run` with this ``scenario_seed``. ``duration_s`` defaults to
+        ``max_time_s``."""
+        flight = _Flight(self, 0, scenario_seed)
+        steps = int(round((self.max_time_s if duration_s is None else duration_s) / flight.dt))
+        out: list[list[Track]] = []
+        for _ in range(steps):
+            flight.turn_enemies()
+            out.append(flight.move_enemies_only())
+        return out
+
     def fly_path(self, path_m: NDArray[np.float64], scenario_seed: int = 0) -> MissionResult:
         """Fly one fixed world path ``(K, 2)`` from UAV0's start, with no replanning, through the same
         simulator as :meth:`run` (guidance, enemies, contact checks): how a path found offline, such as
@@ -487,6 +500,17 @@ class _Flight:
         self.progress_m = cmd.progress_m
         self.flown_length += step_m
         return track
+
+    def move_enemies_only(self) -> list[Track]:
+        """The enemies' step without UAV0 (for :meth:`UavOnlinePathProblem.enemy_future`)."""
+        tracks = []
+        for i in range(1, len(self.names)):
+            track, self.vel[i] = move_reflecting(self.pos[i], self.vel[i], self.dt, self.sc.half_width_m)
+            self.pos[i] = track.points_m[-1]
+            self.heading[i] = math.degrees(math.atan2(self.vel[i, 1], self.vel[i, 0]))
+            tracks.append(track)
+        self.step += 1
+        return tracks
 
     def move_enemies(self, uav_track: Track) -> bool:
         """The enemies fly one step (reflecting at the border); returns whether UAV0 was hit on the way."""
