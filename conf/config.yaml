@@ -23,7 +23,8 @@ reference:
 
 output:
   plots: true
-  plans_shown: 3    # panels of mission.png (t = 0, ..., terminal)
+  plans_shown: 3    # map panels of mission.png (t = 0, ..., the end)
+  animation: false  # true: also mission.gif, the mission second by second (matplotlib + Pillow)
 
 hydra:
   job:

@@ -7,7 +7,6 @@ optimizer names checked up front and the rest per job.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -30,7 +29,7 @@ def _fail(message: str) -> None:
 
 @hydra.main(version_base="1.3", config_path="pkg://" + CONFIG_MODULE, config_name="config")
 def _hydra_main(cfg: DictConfig) -> dict[str, Any]:
-    from metaopt import sweep
+    from metaopt import run_files, sweep
     from metaopt.app import build_job, log, run_job
 
     hc = HydraConfig.get()
@@ -39,12 +38,12 @@ def _hydra_main(cfg: DictConfig) -> dict[str, Any]:
     digest = sweep.config_hash(cfg)
     if cfg.resume and sweep.already_done(out_dir, digest):
         log.info("already done, skipped: %s", out_dir)
-        return {**json.loads((out_dir / "result.json").read_text()), "skipped": True}
+        return {**run_files.read_result(out_dir / run_files.RESULT), "skipped": True}
     try:
         job = build_job(cfg)
         job.meta["config_hash"] = digest
         (out_dir / "error.txt").unlink(missing_ok=True)
-        return run_job(job, out_dir, cfg)
+        return run_job(job, out_dir)
     except ConfigError as e:
         if not multirun:
             _fail(str(e))

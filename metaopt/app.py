@@ -1,7 +1,9 @@
 """The Hydra application behind ``python -m metaopt``: config in, mission files out.
 
 This module knows Hydra and the config layout; it knows nothing of path geometry, which lives in
-:mod:`problems.uav`, nor of file formats, which live in :mod:`metaopt.reporting`.
+:mod:`problems.uav`, nor of file formats, which live in :mod:`metaopt.run_files` (the figures drawn from
+those files: :mod:`metaopt.run_figures`). :func:`build_job` turns a config into objects; from there on,
+:func:`run_job` sees only those objects.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import logging
 import platform
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +29,15 @@ log = logging.getLogger("metaopt")
 SCENARIOS = {"paper": Scenario.paper}
 
 
+@dataclass(frozen=True)
+class Output:
+    """What a run draws besides its data files (``output.*`` in the config)."""
+
+    plots: bool = True
+    plans_shown: int = 3  # map panels of mission.png
+    animation: bool = False  # mission.gif
+
+
 @dataclass
 class Job:
     """Everything a run needs, built from a config and validated before anything is written."""
@@ -37,7 +48,9 @@ class Job:
     budget: Budget
     seed: int
     scenario_seed: int
-    meta: dict[str, Any]
+    meta: dict[str, Any]  # what result.json records of the config
+    reference_lower_bound: bool = False  # run the convex reference beside a mission's optimizer
+    output: Output = field(default_factory=Output)
 
 
 def build_job(cfg: DictConfig) -> Job:
@@ -108,7 +121,12 @@ def build_job(cfg: DictConfig) -> Job:
         "budget": {"max_evaluations": evaluations, "max_iterations": b.max_iterations,
                    "max_seconds": b.max_seconds, "deadline_s": deadline},
     }
-    return Job(optimizer, mission, problem, budget, int(cfg.seed), int(cfg.scenario_seed), meta)
+    o = cfg.output
+    if int(o.plans_shown) < 1:
+        raise ConfigError(f"output.plans_shown={o.plans_shown}: must be a positive integer")
+    output = Output(bool(o.plots), int(o.plans_shown), bool(o.animation))
+    return Job(optimizer, mission, problem, budget, int(cfg.seed), int(cfg.scenario_seed), meta,
+               reference_lower_bound=bool(cfg.reference.lower_bound), output=output)
 
 
 def _machine() -> dict[str, str]:
@@ -145,37 +163,35 @@ def _log_plan(rec: PlanRecord) -> None:
     )
 
 
-def run_job(job: Job, out_dir: Path, cfg: DictConfig) -> dict[str, Any]:
-    """Fly the mission (or solve the static problem) and write its files into ``out_dir``."""
-    from metaopt import reporting
+def run_job(job: Job, out_dir: Path) -> dict[str, Any]:
+    """Fly the mission (or solve the static problem), write its files into ``out_dir``, then draw its
+    figures from those files. Returns result.json's content."""
+    from metaopt import run_figures, run_files
 
     if job.mission is None:
         log.info("%s on %s, seed=%d -> %s", job.meta["optimizer"], job.meta["problem"], job.seed, out_dir)
         rng = np.random.default_rng(np.random.SeedSequence(job.seed))
         res = job.optimizer.minimize(job.problem, job.budget, rng)
-        summary = reporting.write_static(out_dir, res, job.problem, {**job.meta, "machine": _machine()},
-                                         plots=cfg.output.plots)
+        summary = run_files.write_static(out_dir, res, job.problem, {**job.meta, "machine": _machine()})
         log.info("%s: objective %.6g, violation %.3g, %d evaluations, %d iterations, %.3f s (%s)",
                  job.meta["optimizer"], res.objective, res.violation, res.evaluations, res.iterations,
                  res.wall_time_s, res.stop_reason)
-        return summary
+    else:
+        t0 = time.perf_counter()
+        log.info("%s on %s, seed=%d, scenario_seed=%d -> %s", job.meta["optimizer"], job.meta["problem"],
+                 job.seed, job.scenario_seed, out_dir)
+        reference = None
+        if job.reference_lower_bound:
+            from problems.uav.convex import lower_bound_reference
 
-    t0 = time.perf_counter()
-    log.info("%s on %s, seed=%d, scenario_seed=%d -> %s", job.meta["optimizer"], job.meta["problem"],
-             job.seed, job.scenario_seed, out_dir)
-    reference = None
-    if cfg.reference.lower_bound:
-        from problems.uav.convex import lower_bound_reference
-
-        reference = lower_bound_reference()
-    result = job.mission.run(job.optimizer, job.budget, seed=job.seed,
-                             scenario_seed=job.scenario_seed, on_plan=_log_plan, reference=reference)
-    meta = dict(job.meta)
-    meta["mission_wall_s"] = time.perf_counter() - t0
-    meta["machine"] = _machine()
-    summary = reporting.write_mission(out_dir, result, job.mission.scenario, meta,
-                                      plots=cfg.output.plots, plans_shown=cfg.output.plans_shown)
-    log.info("%s: %s at t=%.1f s after %d replans, %d evaluations, min clearance %s m, max turn %.1f deg",
-             job.meta["optimizer"], result.outcome, result.terminal_time_s, result.replans,
-             result.evaluations, summary["min_threat_clearance_m"], result.max_turn_deg)
+            reference = lower_bound_reference()
+        result = job.mission.run(job.optimizer, job.budget, seed=job.seed,
+                                 scenario_seed=job.scenario_seed, on_plan=_log_plan, reference=reference)
+        meta = {**job.meta, "mission_wall_s": time.perf_counter() - t0, "machine": _machine()}
+        summary = run_files.write_mission(out_dir, result, job.mission.scenario, meta)
+        log.info("%s: %s at t=%.1f s after %d replans, %d evaluations, min clearance %s m, max turn %.1f deg",
+                 job.meta["optimizer"], result.outcome, result.terminal_time_s, result.replans,
+                 result.evaluations, summary["min_threat_clearance_m"], result.max_turn_deg)
+    if job.output.plots:
+        run_figures.draw_run(out_dir, job.output.plans_shown, job.output.animation)
     return summary

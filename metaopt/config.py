@@ -42,8 +42,12 @@ class ReferenceConfig:
 
 @dataclass
 class OutputConfig:
+    """Figures of a run: ``plots`` (mission.png, convergence.png), ``plans_shown`` (map panels of
+    mission.png), ``animation`` (mission.gif)."""
+
     plots: bool = True
     plans_shown: int = 3
+    animation: bool = False
 
 
 @dataclass

@@ -1,9 +1,10 @@
 """Statistics for comparing optimizers over seeds: pure functions on numbers, no file or figure code.
 
-Where scipy has the test (Wilcoxon signed-rank, Friedman) it is called; what scipy lacks is written here:
-the Wilson score interval, Holm's step-down correction, the matched-pairs rank-biserial correlation,
-average ranks, quantiles that tolerate ``+inf`` (an infeasible or failed run ranked worst), best-so-far
-step interpolation and runtime ECDFs in the style of COCO.
+Where scipy has the method it is called (Wilcoxon signed-rank, Friedman, the exact binomial test behind
+McNemar's test, the Wilson interval); what scipy lacks is written here: Holm's step-down correction, the
+matched-pairs rank-biserial correlation, average ranks, quantiles that tolerate ``+inf`` (an infeasible
+or failed run ranked worst: numpy's interpolation gives ``nan`` there, see the tests), best-so-far step
+interpolation and runtime ECDFs in the style of COCO.
 
 Conventions: smaller is better for every metric passed to the tests; ``+inf`` stands for "worst"
 (infeasible plan, mission not achieved) and is handled by rank-based methods exactly; ``nan`` means
@@ -23,10 +24,12 @@ from scipy import stats as _st
 
 __all__ = [
     "FriedmanResult",
+    "McNemarTest",
     "PairedTest",
     "average_ranks",
     "friedman",
     "holm",
+    "mcnemar_exact",
     "median_iqr",
     "paired_differences",
     "quantile",
@@ -40,24 +43,62 @@ __all__ = [
 
 
 def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval ``(low, high)`` for a binomial proportion ``k / n``.
-
-    ``p = k/n``, ``z`` the two-sided normal quantile; the interval is
-    ``(p + z^2/(2n) -/+ z sqrt(p(1-p)/n + z^2/(4n^2))) / (1 + z^2/n)``. Unlike the Wald interval it stays
-    inside ``[0, 1]`` and is not degenerate at ``k = 0`` or ``k = n``. ``n = 0`` gives ``(nan, nan)``.
-    """
+    """Wilson score interval ``(low, high)`` for a binomial proportion ``k / n``: scipy's
+    ``binomtest(k, n).proportion_ci(method="wilson")``, and ``(nan, nan)`` for ``n = 0`` (no trial)
+    where scipy refuses. Unlike the Wald interval it stays inside ``[0, 1]`` and is not degenerate at
+    ``k = 0`` or ``k = n``."""
     if n < 0 or k < 0 or k > n:
         raise ValueError(f"wilson_interval: need 0 <= k <= n, got k={k}, n={n}")
     if n == 0:
         return (math.nan, math.nan)
-    z = float(_st.norm.ppf(0.5 + confidence / 2.0))
-    p = k / n
-    denom = 1.0 + z * z / n
-    centre = p + z * z / (2 * n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    lo, hi = (centre - half) / denom, (centre + half) / denom
-    # Exact endpoints at the boundaries (rounding would otherwise give e.g. -1e-17).
-    return (0.0 if k == 0 else max(0.0, lo), 1.0 if k == n else min(1.0, hi))
+    ci = _st.binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return (float(ci.low), float(ci.high))
+
+
+@dataclass(frozen=True)
+class McNemarTest:
+    """Result of :func:`mcnemar_exact` on paired successes: ``b`` pairs where only A succeeded, ``c``
+    where only B did; ``pvalue`` ``nan`` (with ``note``) when no pair is discordant."""
+
+    n_pairs: int
+    b: int
+    c: int
+    pvalue: float
+    rate_a: float  # success proportion of A over the pairs
+    rate_b: float
+    note: str = ""
+
+    @property
+    def difference(self) -> float:
+        """Paired difference of success proportions, ``(b - c) / n_pairs`` = ``rate_a - rate_b``."""
+        return (self.b - self.c) / self.n_pairs if self.n_pairs else math.nan
+
+    @property
+    def odds_ratio(self) -> float:
+        """Conditional (matched-pairs) odds ratio ``b / c`` (``inf`` when ``c = 0 < b``)."""
+        if self.b + self.c == 0:
+            return math.nan
+        return math.inf if self.c == 0 else self.b / self.c
+
+
+def mcnemar_exact(x: ArrayLike, y: ArrayLike) -> McNemarTest:
+    """McNemar's exact test of paired binary outcomes ``x``, ``y`` (1-D, same length, values 0/1, pairs
+    with a ``nan`` dropped): the two-sided exact binomial test (scipy.stats.binomtest) of ``b`` successes
+    in ``b + c`` discordant pairs with p = 1/2."""
+    a = np.asarray(x, dtype=float).ravel()
+    b_ = np.asarray(y, dtype=float).ravel()
+    if a.shape != b_.shape:
+        raise ValueError(f"paired samples differ in length: {a.size} and {b_.size}")
+    keep = ~(np.isnan(a) | np.isnan(b_))
+    a, b_ = a[keep] != 0, b_[keep] != 0
+    n = int(a.size)
+    b = int(np.sum(a & ~b_))
+    c = int(np.sum(~a & b_))
+    ra = float(a.mean()) if n else math.nan
+    rb = float(b_.mean()) if n else math.nan
+    if b + c == 0:
+        return McNemarTest(n, b, c, math.nan, ra, rb, "n < 1" if n == 0 else "no discordant pair")
+    return McNemarTest(n, b, c, float(_st.binomtest(b, b + c, 0.5).pvalue), ra, rb)
 
 
 def holm(pvalues: ArrayLike) -> NDArray[np.float64]:

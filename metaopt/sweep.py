@@ -60,13 +60,16 @@ def config_hash(cfg: DictConfig) -> str:
 
 
 def already_done(out_dir: Path, digest: str) -> bool:
-    """Whether ``out_dir`` holds a finished result of the same config."""
-    path = out_dir / "result.json"
+    """Whether ``out_dir`` holds a finished result of the same config (a result.json that cannot be
+    read is not one: the job runs again)."""
+    from metaopt import run_files
+
+    path = out_dir / run_files.RESULT
     if not path.exists():
         return False
     try:
-        return json.loads(path.read_text()).get("config_hash") == digest
-    except (OSError, json.JSONDecodeError):
+        return run_files.read_result(path).get("config_hash") == digest
+    except run_files.RunFileError:
         return False
 
 

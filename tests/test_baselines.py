@@ -3,7 +3,6 @@ whole-population batches, their operators, convergence, configs, and ``python -m
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import subprocess
@@ -13,7 +12,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import yaml
+from conftest import Downhill, RecordingProxy, Trap
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking
@@ -41,65 +40,6 @@ VARIANTS = [
 VARIANT_IDS = [f"{n}-{'-'.join(f'{k}={v}' for k, v in p.items()) or 'default'}" for n, p in VARIANTS]
 
 
-# --- problems ------------------------------------------------------------------------------------------
-
-
-class Proxy:
-    """Counts and keeps every batch; checks each point against the box; tracks the best under a rule."""
-
-    def __init__(self, inner, rule="feasibility"):
-        self.inner, self.dim, self.lower, self.upper = inner, inner.dim, inner.lower, inner.upper
-        self.batches: list[np.ndarray] = []
-        self.values: list[tuple[np.ndarray, np.ndarray]] = []
-        self.rank = Ranking(rule)
-        self.best = (None, np.inf, np.inf)
-
-    @property
-    def rows(self):
-        return sum(len(b) for b in self.batches)
-
-    def evaluate(self, X):
-        X = np.array(X, copy=True)
-        assert X.ndim == 2 and X.shape[1] == self.dim
-        assert np.all(X >= self.lower) and np.all(X <= self.upper), "a point left the box"
-        out = self.inner.evaluate(X)
-        f = np.asarray(getattr(out, "objective", out), float)
-        v = np.asarray(getattr(out, "violation", np.zeros(len(X))), float)
-        self.batches.append(X)
-        self.values.append((f, v))
-        i = self.rank.best(f, v)
-        if self.rank.better(f[i], v[i], self.best[1], self.best[2]):
-            self.best = (X[i].copy(), float(f[i]), float(v[i]))
-        return SimpleNamespace(objective=f, violation=v)
-
-
-class Downhill:
-    """f = sum(w x), minimised at the lower corner of an asymmetric box: pushes everyone out."""
-
-    dim = 4
-    lower = np.array([-3.0, 0.5, -10.0, 2.0])
-    upper = np.array([1.0, 0.75, 10.0, 2.5])
-
-    def evaluate(self, X):
-        return X @ np.array([1.0, 50.0, 0.1, 3.0])
-
-
-class Trap:
-    """Feasible only inside a small ball around c; the objective rewards going *away* from c, so every
-    infeasible point has a lower objective than every feasible one. Only the ranking can keep a search
-    inside the ball; the constrained optimum lies on its surface, f* = -r."""
-
-    dim = 3
-    lower = np.full(3, -5.0)
-    upper = np.full(3, 5.0)
-    c = np.array([1.0, -2.0, 0.5])
-    r = 1.0
-
-    def evaluate(self, X):
-        d = np.linalg.norm(X - self.c, axis=1)
-        return SimpleNamespace(objective=-d, violation=np.maximum(0.0, d - self.r))
-
-
 def _make(name, **params):
     return metaopt.make(name, **{**SMALL[name], **params})
 
@@ -108,26 +48,13 @@ def _make(name, **params):
 
 
 @pytest.mark.parametrize("name", NAMES)
-@pytest.mark.parametrize("budget", [1, 11, 12, 13, 1237])
-def test_max_evaluations_exact(name, budget):
-    proxy = Proxy(Trap())
-    res = _make(name).minimize(proxy, Budget(max_evaluations=budget), 0)
-    assert proxy.rows == res.evaluations == budget
-    assert res.stop_reason == "max_evaluations"
-    bx, bf, bv = proxy.best
-    assert np.array_equal(res.x, bx) and res.objective == bf and res.violation == bv
-    assert res.history.evaluations[-1] == budget
-    assert res.history.best_objective[-1] == res.objective
-
-
-@pytest.mark.parametrize("name", NAMES)
 def test_max_iterations_and_own_end(name):
-    proxy = Proxy(Trap())
+    proxy = RecordingProxy(Trap())
     res = _make(name).minimize(proxy, Budget(max_iterations=5), 0)
     assert res.iterations == 5 and res.stop_reason == "max_iterations"
     assert res.history.iteration.tolist() == list(range(6))  # entry 0: the initial population
     assert res.evaluations == proxy.rows == 12 * 6
-    res = _make(name, max_iterations=3).minimize(Proxy(Trap()), None, 0)
+    res = _make(name, max_iterations=3).minimize(RecordingProxy(Trap()), None, 0)
     assert res.stop_reason == "completed" and res.iterations == 3 and res.evaluations == 12 * 4
 
 
@@ -144,7 +71,7 @@ def test_history_is_monotone_under_the_ranking(name, params):
 @pytest.mark.parametrize("name,params", VARIANTS, ids=VARIANT_IDS)
 def test_seed_reproducibility(name, params):
     fn = BenchmarkFunction("rastrigin", 4, shifted=True, rotated=True, instance_seed=2)
-    runs = [_make(name, **params).minimize(Proxy(fn), Budget(max_evaluations=500), s) for s in (7, 7, 8)]
+    runs = [_make(name, **params).minimize(RecordingProxy(fn), Budget(max_evaluations=500), s) for s in (7, 7, 8)]
     a, b, c = runs
     assert np.array_equal(a.x, b.x) and a.objective == b.objective
     for field in a.history._fields:
@@ -155,22 +82,13 @@ def test_seed_reproducibility(name, params):
     assert np.array_equal(a.x, d.x)
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_no_global_numpy_randomness(name):
-    np.random.seed(123)  # noqa: NPY002
-    state = np.random.get_state()  # noqa: NPY002
-    _make(name).minimize(Trap(), Budget(max_evaluations=300), 0)
-    after = np.random.get_state()  # noqa: NPY002
-    assert state[0] == after[0] and np.array_equal(state[1], after[1]) and state[2:] == after[2:]
-
-
 # --- bounds and batches --------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("name,params", VARIANTS, ids=VARIANT_IDS)
 def test_bounds_never_left(name, params):
     """The optimum is the lower corner, so every search presses against the bounds (Proxy asserts)."""
-    proxy = Proxy(Downhill())
+    proxy = RecordingProxy(Downhill())
     res = _make(name, **params).minimize(proxy, Budget(max_evaluations=1500), 3)
     assert proxy.rows == 1500
     assert np.all(res.x >= Downhill.lower) and np.all(res.x <= Downhill.upper)
@@ -178,14 +96,14 @@ def test_bounds_never_left(name, params):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_whole_population_is_one_batch_per_generation(name):
-    proxy = Proxy(Trap())
+    proxy = RecordingProxy(Trap())
     _make(name).minimize(proxy, Budget(max_evaluations=12 * 10 + 5), 0)
     sizes = [len(b) for b in proxy.batches]
     assert sizes == [12] * 10 + [5]  # the initial population, 9 generations, then a truncated one
 
 
 def test_de_immediate_updating_evaluates_trial_by_trial():
-    proxy = Proxy(Trap())
+    proxy = RecordingProxy(Trap())
     metaopt.make("de", population_size=6, vectorized=False).minimize(proxy, Budget(max_iterations=2), 0)
     assert [len(b) for b in proxy.batches] == [6] + [1] * 12
 
@@ -211,7 +129,7 @@ def test_feasibility_rules_keep_the_search_feasible(name, params):
     global, member, elite) is never replaced by an infeasible point, so after the first feasible point the
     best stays feasible and the search gathers on the ball's surface, where the constrained optimum is; a
     search ranking by objective alone would flee to the corners of the box (distance about 7 from c)."""
-    proxy = Proxy(Trap())
+    proxy = RecordingProxy(Trap())
     res = _make(name, **{**SMALL[name], POP[name]: 20}, **params).minimize(
         proxy, Budget(max_evaluations=4000), 5)
     assert res.feasible and res.objective == pytest.approx(-Trap.r, abs=0.05)
@@ -219,12 +137,6 @@ def test_feasibility_rules_keep_the_search_feasible(name, params):
     assert np.median(np.linalg.norm(last - Trap.c, axis=1)) < 1.5 * Trap.r
     first_feasible = next(k for k, v in enumerate(res.history.best_violation) if v == 0.0)
     assert np.all(res.history.best_violation[first_feasible:] == 0.0)
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_death_rule_runs_and_prefers_feasible(name):
-    res = _make(name, constraint_rule="death").minimize(Trap(), Budget(max_evaluations=2000), 0)
-    assert res.feasible and res.objective < -0.5
 
 
 # --- operators -----------------------------------------------------------------------------------------
@@ -431,17 +343,6 @@ def test_bad_parameters_are_one_line_errors(name, params, needle):
     assert needle in str(e.value) and "\n" not in str(e.value)
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_yaml_lists_every_parameter_with_its_default(name):
-    cfg = yaml.safe_load((ROOT / "conf" / "optimizer" / f"{name}.yaml").read_text())
-    cls = metaopt.optimizer_class(name)
-    fields = {f.name: f.default for f in dataclasses.fields(cls) if f.name != "constraint_rule"}
-    assert cfg["name"] == name
-    assert set(cfg) - {"defaults", "name"} == set(fields)
-    for k, default in fields.items():
-        assert cfg[k] == default, k
-
-
 def test_registered():
     assert {"pso", "ga", "de"} <= set(metaopt.available())
 
@@ -456,6 +357,7 @@ def _start(args, cwd):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.slow
 def test_cli_end_to_end(tmp_path):
     """``+optimizer=pso problem=paper`` flies the mission; ``+optimizer=de problem=rastrigin
     problem.dim=10`` and ``+optimizer=ga problem=paper_t0`` solve static problems (run concurrently)."""

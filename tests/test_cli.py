@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # every test here starts subprocesses
+
 SMALL = ["budget.max_iterations=2", "optimizer.pack_size=20", "problem.max_time_s=4"]
 AIRCRAFT = ["uav0", "target", "threat1", "threat2", "threat3"]
 PNG = b"\x89PNG\r\n\x1a\n"

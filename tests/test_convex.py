@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from omegaconf import OmegaConf
 
 import metaopt
 from metaopt import Budget, ConfigError
@@ -323,18 +322,11 @@ def test_optimizer_under_a_tiny_budget_still_bounds():
     assert res.extra["lower_bound"] <= full.upper_bound  # computed without the ellipse: weaker, valid
 
 
-def test_config_file_lists_every_parameter():
-    cfg = OmegaConf.load("conf/optimizer/convex.yaml")
-    params = set(metaopt.make("convex").params()) - {"constraint_rule"}
-    assert set(cfg) - {"defaults"} == params | {"name"}
-    assert metaopt.make("convex", **{k: cfg[k] for k in params}).params() == metaopt.make("convex").params()
-
-
 # ---------------------------------------------------------------- beside a mission
 
 
 def test_mission_reference_gives_every_plan_a_bound(tmp_path):
-    from metaopt.reporting import write_mission
+    from metaopt.run_files import write_mission
 
     mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3.0)
     res = mission.run(metaopt.make("wpa", pack_size=10, max_iterations=3), seed=0,
@@ -344,7 +336,7 @@ def test_mission_reference_gives_every_plan_a_bound(tmp_path):
         assert plan.extra["lower_bound"] <= plan.extra["upper_bound"]
         if plan.feasible:
             assert plan.extra["lower_bound"] <= plan.paper_cost
-    write_mission(tmp_path, res, mission.scenario, {"optimizer": "wpa"}, plots=False)
+    write_mission(tmp_path, res, mission.scenario, {"optimizer": "wpa"})
     header = (tmp_path / "plans.csv").read_text().splitlines()[0].split(",")
     assert "lower_bound" in header
 

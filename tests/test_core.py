@@ -1,101 +1,20 @@
-"""The optimizer core: Ranking, Budget, Evaluator, the Problem protocol, budgets honoured by the
-built-in optimizers, and the registry (SPEC sections 5, 7, 8)."""
+"""The optimizer core: Ranking, Budget, Evaluator, the Problem protocol, WPA's batches, and the registry
+(SPEC sections 5, 7, 8). What every registered optimizer must honour is in test_contract.py."""
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import ConstrainedSphere, RecordingProxy, Sphere
 
 import metaopt
 from metaopt import Budget, ConfigError, Evaluator, Ranking
 from metaopt.core import BudgetExhausted
 from metaopt.registry import _REGISTRY
-
-# --- problems and a counting proxy -------------------------------------------------------------------
-
-
-class ShiftedSphere:
-    """Unconstrained: ``evaluate`` returns a plain array. Optimum at ``centre`` (inside the box)."""
-
-    def __init__(self, dim: int = 3, centre: float | None = None) -> None:
-        self.dim = dim
-        self.lower = np.full(dim, -5.0)
-        self.upper = np.full(dim, 5.0)
-        self.centre = np.linspace(1.3, -2.1, dim) if centre is None else np.full(dim, centre)
-
-    def evaluate(self, X):
-        return ((np.asarray(X) - self.centre) ** 2).sum(axis=1)
-
-
-class ConstrainedSphere:
-    """Minimise |x - (2, 2, ...)|^2 subject to sum(x) <= 1: the unconstrained optimum is infeasible, so the
-    ranking rule matters. Returns an object with ``objective`` and ``violation``."""
-
-    def __init__(self, dim: int = 2) -> None:
-        self.dim = dim
-        self.lower = np.array([-3.0, -1.0, -2.0, -4.0][:dim])
-        self.upper = np.array([4.0, 2.0, 3.0, 1.0][:dim])
-
-    def evaluate(self, X):
-        X = np.asarray(X)
-        return SimpleNamespace(
-            objective=((X - 2.0) ** 2).sum(axis=1), violation=np.maximum(0.0, X.sum(axis=1) - 1.0)
-        )
-
-
-def _split(out, n):
-    if hasattr(out, "objective"):
-        return np.asarray(out.objective, float), np.asarray(getattr(out, "violation", np.zeros(n)), float)
-    return np.asarray(out, float), np.zeros(n)
-
-
-class CountingProxy:
-    """Counts every row evaluated, records batch sizes, checks the box, and keeps the best row ever
-    evaluated under the rule (computed independently of metaopt.Ranking)."""
-
-    def __init__(self, inner, rule: str = "feasibility", delay_s: float = 0.0) -> None:
-        self.inner = inner
-        self.dim = inner.dim
-        self.lower = np.asarray(inner.lower, float)
-        self.upper = np.asarray(inner.upper, float)
-        self.rule = rule
-        self.delay_s = delay_s
-        self.rows = 0
-        self.batches: list[int] = []
-        self.out_of_box = 0
-        self.best = None  # (x, f, v)
-
-    def _better(self, f, v, bf, bv) -> bool:
-        if self.rule == "death":
-            kf, kbf = (f if v == 0 else math.inf), (bf if bv == 0 else math.inf)
-            return kf < kbf
-        if (v == 0) != (bv == 0):
-            return v == 0
-        if v == 0:
-            return f < bf
-        return v < bv or (v == bv and f < bf)
-
-    def evaluate(self, X):
-        X = np.asarray(X, dtype=float)
-        assert X.ndim == 2 and X.shape[1] == self.dim
-        if self.delay_s:
-            time.sleep(self.delay_s)
-        self.rows += len(X)
-        self.batches.append(len(X))
-        if np.any(X < self.lower) or np.any(X > self.upper):
-            self.out_of_box += 1
-        out = self.inner.evaluate(X)
-        f, v = _split(out, len(X))
-        for i in range(len(X)):
-            if self.best is None or self._better(f[i], v[i], self.best[1], self.best[2]):
-                self.best = (X[i].copy(), float(f[i]), float(v[i]))
-        return out
-
 
 # --- Ranking -------------------------------------------------------------------------------------------
 
@@ -220,7 +139,7 @@ def test_good_budget():
 
 
 def test_evaluator_truncates_the_batch_that_overruns():
-    proxy = CountingProxy(ShiftedSphere(2))
+    proxy = RecordingProxy(Sphere(2))
     ev = Evaluator(proxy, Budget(max_evaluations=5), Ranking())
     X = np.zeros((3, 2))
     f, v = ev(X)
@@ -228,7 +147,7 @@ def test_evaluator_truncates_the_batch_that_overruns():
     with pytest.raises(BudgetExhausted) as info:
         ev(np.ones((3, 2)))
     assert info.value.reason == "max_evaluations"
-    assert proxy.batches == [3, 2] and ev.evaluations == 5
+    assert proxy.sizes == [3, 2] and ev.evaluations == 5
     with pytest.raises(BudgetExhausted):
         ev(np.ones((1, 2)))
     assert proxy.rows == 5  # nothing more was evaluated
@@ -265,7 +184,7 @@ def test_evaluator_box_helpers():
 
 
 def test_evaluator_max_seconds_checked_before_a_batch():
-    proxy = CountingProxy(ShiftedSphere(2))
+    proxy = RecordingProxy(Sphere(2))
     ev = Evaluator(proxy, Budget(max_seconds=0.05), Ranking())
     ev(np.zeros((2, 2)))
     time.sleep(0.06)
@@ -288,7 +207,7 @@ def test_bad_bounds(lower, upper):
 
 def test_structural_problem_protocol():
     """No subclassing: any object with dim/lower/upper/evaluate; scalar bounds broadcast."""
-    assert isinstance(ShiftedSphere(2), metaopt.Problem)
+    assert isinstance(Sphere(2), metaopt.Problem)
     assert isinstance(ConstrainedSphere(2), metaopt.Problem)
     p = SimpleNamespace(dim=3, lower=-2.0, upper=2.0, evaluate=lambda X: np.abs(X - 1.0).sum(axis=1))
     res = metaopt.make("iwpa", pack_size=20).minimize(p, Budget(max_iterations=20), 0)
@@ -301,121 +220,18 @@ def test_structural_problem_protocol():
 @pytest.mark.parametrize("name", ["wpa", "iwpa"])
 def test_optimizers_evaluate_whole_batches(name):
     """Every call is a batch: with 100 wolves (about 20-25 scouts, h >= 10) no call is a single row."""
-    proxy = CountingProxy(ShiftedSphere(4))
+    proxy = RecordingProxy(Sphere(4))
     metaopt.make(name).minimize(proxy, Budget(max_iterations=10), 0)
-    assert proxy.batches[0] == 100  # the initial pack, one batch
-    assert min(proxy.batches) > 1
-    assert sum(proxy.batches) == proxy.rows
-
-
-# --- budgets honoured exactly by the optimizers --------------------------------------------------------
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-@pytest.mark.parametrize("max_evaluations", [1, 99, 100, 101, 12345])
-def test_max_evaluations_exact(name, max_evaluations):
-    proxy = CountingProxy(ConstrainedSphere(2))
-    res = metaopt.make(name).minimize(proxy, Budget(max_evaluations=max_evaluations), 0)
-    assert proxy.rows == max_evaluations
-    assert res.evaluations == max_evaluations
-    assert res.stop_reason == "max_evaluations"
-    # the result is the best point ever evaluated
-    bx, bf, bv = proxy.best
-    assert np.array_equal(res.x, bx) and res.objective == bf and res.violation == bv
-    assert res.feasible == (bv == 0.0)
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-@pytest.mark.parametrize("max_evaluations", [1, 99, 101, 12345])
-def test_history_ends_at_the_final_evaluation(name, max_evaluations):
-    """The best-so-far trace ends where the run ended (final count, final best), also when the budget
-    runs out inside the initial pack (1 or 99 evaluations with 100 wolves)."""
-    res = metaopt.make(name).minimize(ConstrainedSphere(2), Budget(max_evaluations=max_evaluations), 0)
-    assert res.evaluations == max_evaluations
-    assert res.history.evaluations[-1] == max_evaluations
-    assert res.history.best_objective[-1] == res.objective
-    assert res.history.best_violation[-1] == res.violation
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-@pytest.mark.parametrize("max_iterations", [1, 3, 7])
-def test_max_iterations_exact(name, max_iterations):
-    proxy = CountingProxy(ConstrainedSphere(2))
-    seen = []
-    res = metaopt.make(name, pack_size=30).minimize(
-        proxy, Budget(max_iterations=max_iterations), 0, callback=lambda p: seen.append(p.iteration)
-    )
-    assert res.iterations == max_iterations and res.stop_reason == "max_iterations"
-    assert seen == list(range(1, max_iterations + 1))
-    assert res.history.iteration.tolist() == list(range(max_iterations + 1))
-    assert res.evaluations == proxy.rows == res.history.evaluations[-1]
-    assert np.all(np.diff(res.history.evaluations) > 0)
-    assert np.array_equal(res.x, proxy.best[0])
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-def test_algorithm_end_is_completed(name):
-    proxy = CountingProxy(ShiftedSphere(2))
-    res = metaopt.make(name, pack_size=10, max_iterations=4).minimize(proxy, None, 0)
-    assert res.stop_reason == "completed" and res.iterations == 4
-    assert res.evaluations == proxy.rows
-    assert np.array_equal(res.x, proxy.best[0])
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-def test_max_seconds_returns_best_so_far(name):
-    proxy = CountingProxy(ConstrainedSphere(2), delay_s=0.002)
-    t0 = time.perf_counter()
-    res = metaopt.make(name, pack_size=20).minimize(proxy, Budget(max_seconds=0.25), 0)
-    elapsed = time.perf_counter() - t0
-    assert res.stop_reason == "max_seconds"
-    assert 0.25 <= res.wall_time_s and elapsed < 2.0
-    assert res.iterations < 200 and res.evaluations > 20  # stopped by the clock, not by the algorithm
-    assert res.evaluations == proxy.rows
-    bx, bf, bv = proxy.best
-    assert np.array_equal(res.x, bx) and res.objective == bf and res.violation == bv
+    assert proxy.sizes[0] == 100  # the initial pack, one batch
+    assert min(proxy.sizes) > 1
+    assert sum(proxy.sizes) == proxy.rows
 
 
 def test_callback_can_stop():
     res = metaopt.make("wpa", pack_size=10).minimize(
-        ShiftedSphere(2), None, 0, callback=lambda p: p.iteration >= 2
+        Sphere(2), None, 0, callback=lambda p: p.iteration >= 2
     )
     assert res.stop_reason == "callback" and res.iterations == 2
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-def test_best_ever_under_death_rule(name):
-    """Death rule: the result is still the best point evaluated under that rule."""
-    proxy = CountingProxy(ConstrainedSphere(2), rule="death")
-    res = metaopt.make(name, pack_size=20, constraint_rule="death").minimize(proxy, Budget(max_iterations=5), 0)
-    bx, bf, bv = proxy.best
-    assert bv == 0.0  # random points in this box are often feasible
-    assert np.array_equal(res.x, bx) and res.objective == bf and res.feasible
-
-
-@pytest.mark.parametrize("name", ["wpa", "iwpa"])
-def test_death_rule_without_feasible_point_returns_an_evaluated_point(name):
-    """Nothing feasible found: every candidate is worth +inf, but x must still be a point the optimizer
-    evaluated (with its real objective and violation), not the never-evaluated centre of the box."""
-
-    class NeverFeasible:
-        dim = 2
-        lower = np.array([0.0, 0.0])
-        upper = np.array([1.0, 2.0])
-
-        def __init__(self):
-            self.seen = []
-
-        def evaluate(self, X):
-            self.seen.append(np.array(X))
-            return SimpleNamespace(objective=X.sum(axis=1), violation=1.0 + X[:, 0])
-
-    p = NeverFeasible()
-    res = metaopt.make(name, pack_size=10, constraint_rule="death").minimize(p, Budget(max_evaluations=50), 0)
-    assert not res.feasible
-    evaluated = np.vstack(p.seen)
-    assert np.any(np.all(evaluated == res.x, axis=1)), f"x={res.x} was never evaluated"
-    assert math.isfinite(res.violation) and res.violation == pytest.approx(1.0 + res.x[0])
 
 
 # --- registry ------------------------------------------------------------------------------------------
@@ -499,16 +315,16 @@ def test_user_optimizer_registers_and_honours_budgets(random_search):
     o = metaopt.make("test_random_search", batch=7)
     assert isinstance(o, random_search) and o.batch == 7 and o.name == "test_random_search"
 
-    proxy = CountingProxy(ConstrainedSphere(2))
+    proxy = RecordingProxy(ConstrainedSphere(2))
     res = o.minimize(proxy, Budget(max_evaluations=25), 1)
-    assert res.evaluations == proxy.rows == 25 and proxy.batches == [7, 7, 7, 4]
+    assert res.evaluations == proxy.rows == 25 and proxy.sizes == [7, 7, 7, 4]
     assert res.stop_reason == "max_evaluations" and res.optimizer == "test_random_search"
     assert np.array_equal(res.x, proxy.best[0])
 
-    res = o.minimize(ShiftedSphere(2), Budget(max_iterations=3), 1)
+    res = o.minimize(Sphere(2), Budget(max_iterations=3), 1)
     assert res.iterations == 3 and res.evaluations == 21 and res.stop_reason == "max_iterations"
 
-    res = o.minimize(ShiftedSphere(2), Budget(max_seconds=0.05), 1)
+    res = o.minimize(Sphere(2), Budget(max_seconds=0.05), 1)
     assert res.stop_reason == "max_seconds"
 
     _one_line_config_error(lambda: metaopt.make("test_random_search", pack_size=3), "'pack_size'")

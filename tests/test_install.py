@@ -23,6 +23,8 @@ from types import SimpleNamespace
 
 import pytest
 
+pytestmark = pytest.mark.slow  # every test here starts subprocesses
+
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -1,115 +1,33 @@
-"""``metaopt.report`` on a synthetic sweep written by hand (two optimizers, three seeds, one failed job):
-tables and statistics against hand-computed values, the failure counted and reported, figures written;
-plus one real tiny sweep run end to end through both command lines."""
+"""``metaopt.report`` on sweeps written by hand (tests/sweep_files.py): tables and statistics against
+hand-computed values, arms from the sweep's factors with numbers sorted as numbers, metrics by problem
+type, the failure counted and reported, figures written, the IOHprofiler export read back (and laid out
+as ioh's own logger lays it out), ``load`` for notebooks; plus one real tiny sweep end to end."""
 
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import pytest
-import yaml
 from scipy import stats as sst
+from sweep_files import JOBS, THIRD, opt_params, write_failed, write_job, write_static, write_sweep
 
-from metaopt import report, stats
-
-# --- the synthetic sweep ---------------------------------------------------------------------------------
-#
-# scenario_seed 0 everywhere; per optimizer and seed:
-#   outcome, terminal time, min clearance, turn violations, first plan (objective, feasible),
-#   evaluations per plan, and the t = 0 convergence records (evaluations, best objective, violation).
-JOBS = {
-    ("wpa", 0): ("success", 100.0, 500.0, 0, 110.0, True, 400.0, [(10, 200, 1.0), (20, 150, 0), (40, 110, 0)]),
-    ("wpa", 1): ("success", 120.0, 300.0, 2, 130.0, True, 500.0, [(10, 150, 0), (30, 130, 0)]),
-    ("wpa", 2): ("timeout", 300.0, None, 1, 150.0, False, 600.0, [(10, 300, 2.0), (50, 150, 0.5)]),
-    ("iwpa", 0): ("success", 90.0, 800.0, 0, 115.0, True, 1000.0, [(10, 140, 0), (20, 115, 0)]),
-    ("iwpa", 1): ("success", 110.0, 600.0, 0, 100.5, True, 1100.0, [(10, 120, 0), (20, 105, 0), (40, 100.5, 0)]),
-    ("iwpa", 2): ("shot_down", 50.0, 0.0, 3, 120.0, True, 1200.0, [(10, 130, 0), (60, 120, 0)]),
-}
-PHASES = {"wpa": (False, False), "iwpa": (True, True)}
-
-
-def _opt_params(name, step_phase=None, direction_phase=None):
-    sp, dp = PHASES[name]
-    sp = sp if step_phase is None else step_phase
-    dp = dp if direction_phase is None else direction_phase
-    return {"constraint_rule": "feasibility", "pack_size": 20, "step_phase": sp, "direction_phase": dp}
-
-
-def write_job(d: Path, name: str, seed: int, spec, params=None, lower_bound=None, problem="paper", iters=3):
-    """One job directory as the app writes it (the fields the report reads)."""
-    outcome, tt, clear, tv, obj, feas, epp, conv = spec
-    params = params or _opt_params(name)
-    (d / ".hydra").mkdir(parents=True)
-    ov = [f"+optimizer={name}", f"seed={seed}"] + [f"optimizer.{k}={str(v).lower()}" for k, v in params.items()
-                                                   if k in ("step_phase", "direction_phase")]
-    (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(ov))
-    cfg = {"optimizer": {"name": name, **{k: v for k, v in params.items() if k != "constraint_rule"}},
-           "problem": {"name": problem, "n_points": 9, "max_time_s": 300.0}, "seed": seed, "scenario_seed": 0,
-           "constraint_rule": "feasibility", "budget": {"max_evaluations": None, "max_iterations": iters,
-                                                        "max_seconds": None}, "planner": {"deadline_s": None}}
-    (d / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
-    result = {
-        "optimizer": name, "seed": seed, "scenario_seed": 0, "problem": problem,
-        "constraint_rule": "feasibility", "optimizer_params": params,
-        "budget": {"max_evaluations": None, "max_iterations": iters, "max_seconds": None, "deadline_s": None},
-        "mission_wall_s": 1.0, "machine": {"python": "3.x", "platform": "test", "numpy": "2"},
-        "outcome": outcome, "terminal_time_s": tt, "replans": 3, "min_threat_clearance_m": clear,
-        "max_turn_deg": 30.0, "turn_violations": tv, "flown_length_m": 1000.0, "evaluations": 3 * epp,
-        "evaluations_per_plan_median": epp, "plan_seconds_median": epp / 20000, "plan_seconds_max": 0.1,
-        "infeasible_plans": 0 if feas else 1, "deadline_hits": 0,
-        "first_plan": {"objective": obj, "paper_cost": obj if feas else None, "feasible": feas,
-                       "evaluations": conv[-1][0], "iterations": len(conv) - 1, "wall_s": 0.01},
-    }
-    (d / "result.json").write_text(json.dumps(result, indent=2))
-    with (d / "convergence.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["iteration", "evaluations", "best_objective", "best_violation"])
-        for i, (e, o, v) in enumerate(conv):
-            w.writerow([i, e, repr(float(o)), repr(float(v))])
-    with (d / "plans.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        head = ["t", "index", "x", "y", "objective", "paper_cost", "violation", "feasible", "evaluations",
-                "iterations", "wall_s", "stop_reason"] + (["lower_bound"] if lower_bound is not None else [])
-        w.writerow(head)
-        for t in (0, 1, 2):
-            for i, (x, y) in enumerate([(-9000 + 500 * t, -9000), (0, -3000), (9000, 9000)]):
-                row = [t, i, x, y, obj, obj if feas else "inf", 0.0, int(feas), 100, 3, 0.01, "max_iterations"]
-                w.writerow(row + ([lower_bound] if lower_bound is not None else []))
-    with (d / "trajectory.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["t", "aircraft", "x", "y", "heading_deg"])
-        for t in (0, 1, 2, 3):
-            w.writerow([t, "uav0", -9000 + 500 * t, -9000 + 100 * t, 45.0])
-            w.writerow([t, "target", 9000 - 300 * t, 9000, 225.0])
-            w.writerow([t, "threat1", 0.0, 200 * t, 90.0])
-
-
-def write_failed(d: Path, name: str, seed: int):
-    (d / ".hydra").mkdir(parents=True)
-    (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump([f"+optimizer={name}", f"seed={seed}"]))
-    cfg = {"optimizer": {"name": name, **{k: v for k, v in _opt_params(name).items() if k != "constraint_rule"}},
-           "problem": {"name": "paper", "n_points": 9, "max_time_s": 300.0}, "seed": seed, "scenario_seed": 0,
-           "constraint_rule": "feasibility", "budget": {"max_evaluations": None, "max_iterations": 3,
-                                                        "max_seconds": None}, "planner": {"deadline_s": None}}
-    (d / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
-    (d / "error.txt").write_text("Traceback (most recent call last):\n  File x\nRuntimeError: kernel exploded\n")
+import metaopt.report as report
+from metaopt import stats
+from metaopt.report import anytime, figures, ioh
+from metaopt.report.jobs import read_jobs
 
 
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
-    root = tmp_path_factory.mktemp("sweep")
-    n = 0
-    for (name, seed), spec in JOBS.items():
-        write_job(root / "batch" / str(n), name, seed, spec)  # nested one level, as some launchers do
-        n += 1
-    write_failed(root / "batch" / str(n), "iwpa", 3)
+    root = write_sweep(tmp_path_factory.mktemp("sweep"))
     (root / "multirun.yaml").write_text("hydra: {}\n")
     return root
 
@@ -118,29 +36,36 @@ def sweep(tmp_path_factory):
 def built(sweep, tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
     lines = []
-    res = report.build_report([sweep], out, target_gap=0.01, lower_bound=100.0, echo=lines.append)
-    return res, out, lines
+    rep = report.build_report([sweep], out, target_gap=0.01, lower_bound=100.0, echo=lines.append)
+    return rep, out, lines
 
 
-def _arm(res, label):
-    return next(a for a in res["arms"] if a.label == label)
+def _summary(rep, label):
+    return rep.summary.set_index("arm").loc[label]
 
 
-def _summary(res, label):
-    return next(r for r in res["summary"] if r["arm"] == label)
+def _pw(rep, metric, a=None):
+    rows = rep.pairwise[rep.pairwise["metric"] == metric]
+    if a is not None:
+        rows = rows[(rows["arm_a"] == a[0]) & (rows["arm_b"] == a[1])]
+    return rows.iloc[0]
+
+
+def _quiet(*args, **kw):
+    return report.build_report(*args, echo=lambda s: None, **kw)
 
 
 # --- reading and the tidy table --------------------------------------------------------------------------
 
 
 def test_jobs_found_failed_counted_and_reported(built):
-    res, out, lines = built
-    assert len(res["jobs"]) == 7 and sum(j.ok for j in res["jobs"]) == 6
-    assert "7 jobs" in lines[0] and "6 ok, 1 failed" in lines[0]
+    rep, out, lines = built
+    assert len(rep.jobs) == 7 and sum(j.ok for j in rep.jobs) == 6
+    assert "7 jobs" in lines[0] and "6 ok, 1 failed, 0 unreadable" in lines[0]
     assert any("failed" in ln and "RuntimeError: kernel exploded" in ln for ln in lines)
     md = (out / "report.md").read_text()
     assert "6 ok, 1 failed" in md and "RuntimeError: kernel exploded" in md
-    assert _summary(res, "iwpa")["jobs_failed"] == 1 and _summary(res, "wpa")["jobs_failed"] == 0
+    assert _summary(rep, "iwpa")["jobs_failed"] == 1 and _summary(rep, "wpa")["jobs_failed"] == 0
 
 
 def test_tidy_csv_one_row_per_job_flattened(built):
@@ -149,128 +74,181 @@ def test_tidy_csv_one_row_per_job_flattened(built):
     assert len(rows) == 7
     assert [r["status"] for r in rows].count("failed") == 1
     failed = next(r for r in rows if r["status"] == "failed")
-    assert failed["optimizer"] == "iwpa" and failed["seed"] == "3" and "kernel exploded" in failed["error"]
+    assert failed["optimizer"] == "iwpa" and failed["seed"] == "3" and "kernel exploded" in failed["reason"]
     w1 = next(r for r in rows if r["optimizer"] == "wpa" and r["seed"] == "1")
     assert float(w1["first_plan_objective"]) == 130.0 and w1["first_plan_feasible"] == "true"
-    assert w1["step_phase"] == "false" and w1["direction_phase"] == "false"
     assert float(w1["optimizer_params_pack_size"]) == 20 and w1["budget_max_iterations"] == "3"
     assert w1["overrides"].startswith("+optimizer=wpa seed=1")
-    assert w1["scenario_seed"] == "0" and w1["arm"] == "wpa"
+    assert w1["scenario_seed"] == "0" and w1["arm"] == "wpa" and w1["group"] == "paper"
+    assert float(w1["success"]) == 1.0 and float(w1["t0_objective_rank"]) == 130.0
     w2 = next(r for r in rows if r["optimizer"] == "wpa" and r["seed"] == "2")
     assert w2["first_plan_paper_cost"] == "" and w2["min_threat_clearance_m"] == ""
+    assert w2["time_to_success_s"] == "inf" and w2["t0_objective_rank"] == "inf"
+    # the study's own flags are not columns: only the factors that define the arms are
+    assert "step_phase" not in rows[0] and "optimizer.step_phase" not in rows[0]
+
+
+def test_load_gives_the_tidy_table_as_a_dataframe(sweep):
+    df = report.load(sweep)
+    assert isinstance(df, pd.DataFrame) and len(df) == 7
+    ok = df[df.status == "ok"]
+    assert ok.groupby("arm")["success"].mean().to_dict() == pytest.approx({"wpa": 2 / 3, "iwpa": 2 / 3})
+    assert report.load([sweep, sweep]).shape == df.shape  # each job once
+
+
+def test_replans_table_one_row_per_replan(built):
+    _, out, _ = built
+    rows = list(csv.DictReader((out / "replans.csv").open()))
+    assert len(rows) == 6 * 3 and {r["t"] for r in rows} == {"0", "1", "2"}
+    assert {"x", "y", "index"}.isdisjoint(rows[0]) and rows[0]["arm"] in ("wpa", "iwpa")
 
 
 # --- summary ---------------------------------------------------------------------------------------------
 
 
 def test_summary_rates_and_wilson(built):
-    res, out, _ = built
+    rep, out, _ = built
     for label in ("wpa", "iwpa"):
-        s = _summary(res, label)
-        assert (s["success"], s["missions"]) == (2, 3)
+        s = _summary(rep, label)
+        assert (s["success_k"], s["success_n"]) == (2, 3)
         # Wilson 95 % for 2 of 3, by hand (see test_stats): (0.2077, 0.9385).
         assert s["success_ci_low"] == pytest.approx(0.2076596, abs=1e-6)
         assert s["success_ci_high"] == pytest.approx(0.9385081, abs=1e-6)
-    assert _summary(res, "wpa")["timeout"] == 1 and _summary(res, "iwpa")["shot_down"] == 1
+    assert _summary(rep, "wpa")["outcome_timeout"] == 1 and _summary(rep, "iwpa")["outcome_shot_down"] == 1
     rows = list(csv.DictReader((out / "summary.csv").open()))
-    assert [r["arm"] for r in rows] == ["wpa", "iwpa"]
+    assert [r["arm"] for r in rows] == ["iwpa", "wpa"]  # no sweep order known: alphabetical
     assert float(rows[0]["success_ci_low"]) == pytest.approx(0.2076596, abs=1e-6)
-    md = (out / "summary.md").read_text()
-    assert "2/3 = 0.667 [0.208, 0.939]" in md
+    assert "2/3 = 0.667 [0.208, 0.939]" in (out / "summary.md").read_text()
 
 
 def test_summary_medians_and_iqr_by_hand(built):
-    res, _, _ = built
-    w, i = _summary(res, "wpa"), _summary(res, "iwpa")
+    rep, _, _ = built
+    w, i = _summary(rep, "wpa"), _summary(rep, "iwpa")
+
+    def miq(r, k):
+        return (r[f"{k}_median"], r[f"{k}_q25"], r[f"{k}_q75"])
+
     # Terminal time wpa 100, 120, 300: median 120, q25 = 100 + 0.5*20 = 110, q75 = 120 + 0.5*180 = 210.
-    assert (w["terminal_time_s_median"], w["terminal_time_s_q25"], w["terminal_time_s_q75"]) == (120, 110, 210)
+    assert miq(w, "terminal_time_s") == (120, 110, 210)
     # iwpa 50, 90, 110 -> 90, 70, 100; time to success over the successes (90, 110) -> 100, 95, 105.
-    assert (i["terminal_time_s_median"], i["terminal_time_s_q25"], i["terminal_time_s_q75"]) == (90, 70, 100)
-    assert (i["time_to_success_s_median"], i["time_to_success_s_q25"], i["time_to_success_s_q75"]) == (100, 95, 105)
+    assert miq(i, "terminal_time_s") == (90, 70, 100)
+    assert miq(i, "time_to_success_s") == (100, 95, 105)
     # Clearance: the null (wpa seed 2) is left out: 300, 500 -> 400, 350, 450.
-    assert (w["min_threat_clearance_m_median"], w["min_threat_clearance_m_q25"],
-            w["min_threat_clearance_m_q75"], w["min_threat_clearance_m_n"]) == (400, 350, 450, 2)
-    # Turn violations 0, 2, 1 -> 1, 0.5, 1.5; two jobs with any.
-    assert (w["turn_violations_median"], w["turn_violations_q25"], w["turn_violations_q75"]) == (1, 0.5, 1.5)
-    assert w["jobs_with_turn_violations"] == 2
+    assert miq(w, "min_threat_clearance_m") == (400, 350, 450) and w["min_threat_clearance_m_n"] == 2
+    # Turn violations 0, 2, 1 -> 1, 0.5, 1.5.
+    assert miq(w, "turn_violations") == (1, 0.5, 1.5)
     # t = 0 paper cost over feasible plans: wpa 110, 130 (150 infeasible, counted apart) -> 120, 115, 125.
-    assert (w["t0_paper_cost_median"], w["t0_paper_cost_q25"], w["t0_paper_cost_q75"]) == (120, 115, 125)
-    assert (w["t0_infeasible"], w["t0_plans"]) == (1, 3)
+    assert miq(w, "t0_paper_cost") == (120, 115, 125)
+    assert (w["t0_feasible_k"], w["t0_feasible_n"]) == (2, 3)
     # iwpa 100.5, 115, 120 -> 115, 107.75, 117.5.
-    assert (i["t0_paper_cost_median"], i["t0_paper_cost_q25"], i["t0_paper_cost_q75"]) == (115, 107.75, 117.5)
-    assert i["t0_infeasible"] == 0
+    assert miq(i, "t0_paper_cost") == (115, 107.75, 117.5) and i["t0_feasible_k"] == 3
     # Evaluations per replan 400, 500, 600 -> 500, 450, 550; wall time is evaluations / 20000.
-    assert (w["evals_per_plan_median"], w["evals_per_plan_q25"], w["evals_per_plan_q75"]) == (500, 450, 550)
+    assert miq(w, "evals_per_plan") == (500, 450, 550)
     assert w["wall_per_plan_s_median"] == pytest.approx(0.025)
 
 
-# --- pairwise and Friedman -------------------------------------------------------------------------------
-
-
-def _pw(res, metric):
-    return next(r for r in res["pairwise"] if r["metric"] == metric)
+# --- two arms: Wilcoxon and McNemar ----------------------------------------------------------------------
 
 
 def test_pairwise_terminal_time_equals_scipy(built):
-    res, out, _ = built
-    r = _pw(res, "terminal_time_s")
-    assert (r["arm_a"], r["arm_b"], r["n_pairs"], r["n_nonzero"]) == ("wpa", "iwpa", 3, 3)
-    ref = sst.wilcoxon([100.0, 120.0, 300.0], [90.0, 110.0, 50.0])
+    rep, _, _ = built
+    r = _pw(rep, "terminal_time_s")
+    assert (r["arm_a"], r["arm_b"], r["test"], r["n_pairs"], r["n_used"]) == ("iwpa", "wpa", "wilcoxon", 3, 3)
+    ref = sst.wilcoxon([90.0, 110.0, 50.0], [100.0, 120.0, 300.0])
     assert r["p"] == pytest.approx(ref.pvalue) and r["statistic"] == pytest.approx(ref.statistic)
     assert r["p_holm"] == pytest.approx(r["p"])  # one comparison per metric: Holm changes nothing
-    # d = 10, 10, 250, all positive: r = +1, iwpa lower.
-    assert r["effect_r"] == 1.0 and r["lower"] == "iwpa"
-    assert r["median_diff"] == 10.0
+    # d = -10, -10, -250, all negative: r = -1, iwpa lower.
+    assert r["effect"] == -1.0 and r["better"] == "iwpa" and r["difference"] == -10.0
 
 
 def test_pairwise_first_plan_objective_by_hand(built):
-    res, _, _ = built
-    # wpa 110, 130, infeasible (worst); iwpa 115, 100.5, 120: d = -5, 29.5, inf -> ranks 1, 2, 3,
-    # R+ = 5, R- = 1: W = 1, r = 2/3, exact two-sided p = 2 * 2/8 = 0.5.
-    r = _pw(res, "t0_objective_rank")
-    assert r["statistic"] == 1.0 and r["p"] == pytest.approx(0.5) and r["effect_r"] == pytest.approx(2 / 3)
+    rep, _, _ = built
+    # iwpa 115, 100.5, 120; wpa 110, 130, infeasible (worst): d = 5, -29.5, -inf -> ranks 1, 2, 3,
+    # R+ = 1, R- = 5: W = 1, r = -2/3, exact two-sided p = 2 * 2/8 = 0.5.
+    r = _pw(rep, "t0_objective_rank")
+    assert r["statistic"] == 1.0 and r["p"] == pytest.approx(0.5) and r["effect"] == pytest.approx(-2 / 3)
 
 
 def test_pairwise_time_to_success_ties_and_small_samples(built):
-    res, out, _ = built
-    # wpa 100, 120, fail; iwpa 90, 110, shot down: both failed on seed 2 -> a zero difference, dropped.
-    r = _pw(res, "time_to_success_s")
-    assert (r["n_pairs"], r["n_nonzero"]) == (3, 2)
+    rep, out, _ = built
+    # iwpa 90, 110, shot down; wpa 100, 120, fail: both failed on seed 2 -> a zero difference, dropped.
+    r = _pw(rep, "time_to_success_s")
+    assert (r["n_pairs"], r["n_used"]) == (3, 2)
     assert r["p"] == pytest.approx(sst.wilcoxon([10.0, 10.0]).pvalue)
-    md = (out / "pairwise.md").read_text()
+    md = (out / "significance.md").read_text()
     assert "(scenario_seed, seed)" in md and "3 distinct pairs" in md
 
 
-def test_friedman_average_ranks_by_hand(built):
-    res, out, _ = built
-    fr = {r["metric"]: r for r in res["friedman"]}
-    # Terminal time: iwpa lower in every block -> wpa 2, iwpa 1.
-    assert fr["terminal_time_s"]["mean_ranks"] == [2.0, 1.0]
-    # Time to success: (100, 90), (120, 110), (fail, fail) -> wpa (2 + 2 + 1.5)/3, iwpa (1 + 1 + 1.5)/3.
-    assert fr["time_to_success_s"]["mean_ranks"] == pytest.approx([5.5 / 3, 3.5 / 3])
-    # First plan: (110, 115), (130, 100.5), (inf, 120) -> wpa (1 + 2 + 2)/3, iwpa (2 + 1 + 1)/3.
-    assert fr["t0_objective_rank"]["mean_ranks"] == pytest.approx([5 / 3, 4 / 3])
-    assert fr["terminal_time_s"]["blocks"] == 3 and math.isnan(fr["terminal_time_s"]["p"])
-    assert "needs >= 3 arms" in (out / "friedman.md").read_text()
+def test_two_arms_get_mcnemar_for_success_and_no_friedman(built):
+    rep, out, _ = built
+    r = _pw(rep, "success")
+    assert r["test"] == "mcnemar" and (r["b"], r["c"]) == (0, 0) and math.isnan(r["p"])
+    assert r["note"] == "no discordant pair"
+    assert rep.friedman.empty
+    md = (out / "significance.md").read_text()
+    assert "McNemar" in md and "Wilcoxon" in md and "Friedman" not in md.split("Continuous metrics")[0]
+
+
+def test_mcnemar_by_hand_on_discordant_pairs(tmp_path):
+    # Successes over seeds 0..5: A 1 1 1 1 0 0, B 0 0 0 1 0 1 -> b = 3 (only A), c = 1 (only B):
+    # exact two-sided binomial p of 3 in 4 = 2 * (4 + 1) / 16 = 0.625; odds ratio 3.
+    a = [1, 1, 1, 1, 0, 0]
+    b = [0, 0, 0, 1, 0, 1]
+    n = 0
+    for name, wins in (("wpa", a), ("iwpa", b)):
+        for seed, w in enumerate(wins):
+            spec = ("success" if w else "shot_down", 50.0 + seed, 100.0, 0, 120.0, True, 100.0, [(10, 120, 0)])
+            write_job(tmp_path / "s" / str(n), name, seed, spec)
+            n += 1
+    rep = _quiet([tmp_path / "s"], tmp_path / "out", figures=False)
+    r = _pw(rep, "success", ("iwpa", "wpa"))
+    assert (r["b"], r["c"], r["n_used"]) == (1, 3, 4)
+    assert r["p"] == pytest.approx(0.625) and r["p"] == pytest.approx(sst.binomtest(1, 4).pvalue)
+    assert r["effect"] == pytest.approx(1 / 3) and r["difference"] == pytest.approx(-2 / 6)
+    assert r["better"] == "wpa"
 
 
 def test_pairwise_with_a_single_pair_reports_na(tmp_path):
     write_job(tmp_path / "s" / "0", "wpa", 0, JOBS[("wpa", 0)])
     write_job(tmp_path / "s" / "1", "iwpa", 0, JOBS[("iwpa", 0)])
     write_job(tmp_path / "s" / "2", "iwpa", 5, JOBS[("iwpa", 1)])  # no partner
-    res = report.build_report([tmp_path / "s"], tmp_path / "out", figures=False, echo=lambda s: None)
-    r = _pw(res, "terminal_time_s")
+    rep = _quiet([tmp_path / "s"], tmp_path / "out", figures=False)
+    r = _pw(rep, "terminal_time_s")
     assert r["n_pairs"] == 1 and r["note"] == "n < 2" and math.isnan(r["p"]) and math.isnan(r["p_holm"])
-    assert "n/a" in (tmp_path / "out" / "pairwise.md").read_text()
+    assert "n/a" in (tmp_path / "out" / "significance.md").read_text()
+
+
+# --- three arms: Friedman, average ranks, post-hoc --------------------------------------------------------
+
+
+def test_three_arms_friedman_average_ranks_and_posthoc(tmp_path):
+    root = write_sweep(tmp_path / "s", jobs={**JOBS, **THIRD}, failed=False)
+    (root / "multirun.yaml").write_text("hydra:\n  sweeper:\n    params:\n      +optimizer: wpa,iwpa,de\n"
+                                        "      seed: range(3)\n")
+    rep = _quiet([root], tmp_path / "out", figures=False)
+    assert [a.label for a in rep.arms] == ["wpa", "iwpa", "de"]  # the sweep's order
+    fr = rep.friedman.set_index("metric")
+    ranks = rep.ranks[rep.ranks.metric == "terminal_time_s"].set_index("arm")["average_rank"]
+    # blocks (wpa, iwpa, de): (100, 90, 95), (120, 110, 130), (300, 50, 60) -> ranks (3,1,2), (2,1,3), (3,1,2)
+    assert ranks.to_dict() == pytest.approx({"wpa": 8 / 3, "iwpa": 1.0, "de": 7 / 3})
+    ref = sst.friedmanchisquare([100, 120, 300], [90, 110, 50], [95, 130, 60])
+    assert fr.loc["terminal_time_s", "p"] == pytest.approx(ref.pvalue)
+    assert fr.loc["terminal_time_s", "blocks"] == 3
+    # post-hoc: the three pairwise Wilcoxon tests, Holm-corrected together
+    rows = rep.pairwise[rep.pairwise.metric == "terminal_time_s"]
+    assert len(rows) == 3
+    assert rows["p_holm"].tolist() == pytest.approx(stats.holm(rows["p"]).tolist())
+    md = (tmp_path / "out" / "significance.md").read_text()
+    assert "post-hoc" in md and "average rank" in md
 
 
 # --- anytime performance ---------------------------------------------------------------------------------
 
 
 def test_runtimes_and_ecdf_by_hand(built):
-    res, out, _ = built
-    at = res["anytime"]
-    assert at.refs["paper"].value == 100.0 and at.refs["paper"].source == "--lower-bound"
+    rep, out, _ = built
+    at = rep.anytime[0]
+    assert at.ref.value == 100.0 and at.ref.source == "--lower-bound"
     # Gap to 100: wpa seed 0 reaches 0.1 at 40 evaluations, seed 1 stops at 0.3, seed 2 is infeasible.
     assert at.runtimes["wpa"][0.1].tolist() == [40.0, math.inf, math.inf]
     assert at.runtimes["wpa"][0.01].tolist() == [math.inf] * 3
@@ -282,111 +260,231 @@ def test_runtimes_and_ecdf_by_hand(built):
     assert g[0] == 10.0 and g[-1] == pytest.approx(60.0)
     f = at.ecdf["wpa"][0.1]
     assert f[g < 40].max() == 0.0 and f[-1] == pytest.approx(1 / 3)
-    f = at.ecdf["iwpa"][0.01]
-    assert f[g < 40].max() == 0.0 and f[-1] == pytest.approx(1 / 3)
-    rows = {(r["arm"], r["target_gap"]): r for r in report.anytime_rows(at)}
+    rows = {(r.arm, r.target_gap): r for r in anytime.anytime_table(rep.anytime).itertuples()}
     # aRT: evaluations to the target, or in full when missed, over the runs that reached it.
-    assert rows[("wpa", 0.1)]["aRT"] == (40 + 30 + 50) / 1
-    assert rows[("iwpa", 0.1)]["aRT"] == (20 + 20 + 60) / 1
-    assert rows[("iwpa", 0.001)]["aRT"] == math.inf and rows[("iwpa", 0.001)]["reached"] == 0
+    assert rows[("wpa", 0.1)].aRT == (40 + 30 + 50) / 1
+    assert rows[("iwpa", 0.1)].aRT == (20 + 20 + 60) / 1
+    assert rows[("iwpa", 0.001)].aRT == math.inf and rows[("iwpa", 0.001)].reached == 0
     ecdf = list(csv.DictReader((out / "ecdf.csv").open()))
     assert {r["target_gap"] for r in ecdf} == {"0.1", "0.01", "0.001"}
 
 
 def test_convergence_median_band_by_hand(built):
-    res, _, _ = built
-    c = report.arm_curves(_arm(res, "wpa"), np.array([5.0, 25.0, 60.0]))
+    rep, _, _ = built
+    c = anytime.arm_curves(rep.arm("wpa"), np.array([5.0, 25.0, 60.0]))
     # Before any record every run is worst; at 25: 150, 150, infeasible; at 60: 110, 130, infeasible.
     assert c["median"][0] == math.inf
     assert (c["median"][1], c["q25"][1], c["q75"][1]) == (150.0, 150.0, math.inf)
     assert (c["median"][2], c["q25"][2], c["q75"][2]) == (130.0, 120.0, math.inf)
     assert c["feasible"].tolist() == pytest.approx([0.0, 2 / 3, 2 / 3])
+    g = anytime.arm_curves(rep.arm("wpa"), np.array([60.0]), ref=100.0)
+    assert (g["median"][0], g["q25"][0]) == pytest.approx((0.3, 0.2))
 
 
 def test_reference_from_convex_or_best_observed(sweep, tmp_path):
     # Without a bound: the best feasible objective seen anywhere (iwpa seed 1: 100.5), said to be so.
-    jobs = report.load_jobs([sweep])
-    ref = report.references(jobs, None)["paper"]
-    assert ref.value == 100.5 and not ref.is_lower_bound and "best feasible" in ref.source
+    jobs = [j for j in read_jobs([sweep]) if j.ok]
+    ref = anytime.reference(jobs, None)
+    assert ref.value == 100.5 and not ref.is_bound and "best feasible" in ref.source
     # A convex run that records a lower bound in plans.csv provides it.
-    write_job(tmp_path / "cvx" / "0", "convex", 0, JOBS[("iwpa", 1)],
-              params={"constraint_rule": "feasibility"}, lower_bound=99.0)
-    write_job(tmp_path / "cvx" / "1", "convex", 1, JOBS[("iwpa", 1)],
-              params={"constraint_rule": "feasibility"}, lower_bound=98.0)
-    res = report.build_report([sweep, tmp_path / "cvx"], tmp_path / "out", figures=False, echo=lambda s: None)
-    ref = res["anytime"].refs["paper"]
-    assert ref.value == 99.0 and ref.is_lower_bound and "convex" in ref.source
+    for seed, lb in ((0, 99.0), (1, 98.0)):
+        write_job(tmp_path / "cvx" / str(seed), "convex", seed, JOBS[("iwpa", 1)],
+                  params={"constraint_rule": "feasibility"}, lower_bound=lb)
+    rep = _quiet([sweep, tmp_path / "cvx"], tmp_path / "out", figures=False)
+    ref = rep.anytime[0].ref
+    assert ref.value == 99.0 and ref.is_bound and "convex" in ref.source
     md = (tmp_path / "out" / "anytime.md").read_text()
     assert "convex lower bound" in md and "99" in md
-    # Three arms now: the Friedman test is defined.
-    fr = {r["metric"]: r for r in res["friedman"]}
-    assert not math.isnan(fr["terminal_time_s"]["p"])
+    assert not math.isnan(rep.friedman.set_index("metric").loc["terminal_time_s", "p"])  # three arms
 
 
 def test_best_observed_reference_is_stated_in_report(sweep, tmp_path):
-    report.build_report([sweep], tmp_path / "out", figures=False, echo=lambda s: None)
+    _quiet([sweep], tmp_path / "out", figures=False)
     assert "not a lower bound" in (tmp_path / "out" / "report.md").read_text()
 
 
-# --- arms, ablation, figures -----------------------------------------------------------------------------
+# --- static problems: final objective and the gap to the known optimum -----------------------------------
 
 
-def test_ablation_arms_labels_and_grid_figure(tmp_path):
+def test_static_problems_get_their_own_metrics_and_the_known_optimum(tmp_path):
+    n = 0
+    for name, objs in (("de", [0.5, 0.1, 0.2]), ("pso", [2.0, 0.3, 4.0])):
+        for seed, o in enumerate(objs):
+            write_static(tmp_path / "s" / str(n), name, seed, o, optimum=0.0)
+            n += 1
+    rep = _quiet([tmp_path / "s"], tmp_path / "out")
+    s = rep.summary.set_index("arm")
+    assert s.loc["de", "kind"] == "static" and "success_k" not in s.columns
+    assert s.loc["de", "gap_to_optimum_median"] == pytest.approx(0.2)
+    assert s.loc["pso", "final_objective_rank_median"] == pytest.approx(2.0)
+    assert rep.anytime[0].ref.source == "known optimum of the problem" and rep.anytime[0].ref.value == 0.0
+    md = (tmp_path / "out" / "summary.md").read_text()
+    assert "gap to the known optimum" in md and "terminal time" not in md and "n/a [" not in md
+    r = _pw(rep, "final_objective_rank")
+    # de - pso: -1.5, -0.2, -3.8 -> every difference negative: W = 0, r = -1, de lower
+    assert (r["arm_a"], r["effect"], r["better"]) == ("de", -1.0, "de")
+    names = [f for _, f in rep.figures]
+    assert "final_quality.png" in names and not any(f.startswith("mission_") for f in names)
+
+
+# --- arms: factors from the sweep, numbers as numbers ----------------------------------------------------
+
+
+def test_numbers_sort_as_numbers_and_factors_name_the_arms(tmp_path):
+    n = 0
+    for margin in (1000.0, 0.0, 600.0, 300.0):
+        for seed in (0, 1):
+            write_job(tmp_path / "s" / str(n), "convex", seed, JOBS[("iwpa", seed)],
+                      params={"constraint_rule": "feasibility"}, extra_cfg={"threat_margin_m": margin})
+            n += 1
+    rep = _quiet([tmp_path / "s"], tmp_path / "out", figures=False)
+    assert [a.label for a in rep.arms] == [f"convex[problem.threat_margin_m={m}]" for m in (0, 300, 600, 1000)]
+    assert rep.factors == ["problem.threat_margin_m"]
+    assert list(rep.tidy[rep.tidy.status == "ok"]["problem.threat_margin_m"].unique()) == [1000.0, 0.0, 600.0,
+                                                                                           300.0]
+
+
+def test_arm_by_overrides_the_factors(sweep, tmp_path):
+    rep = _quiet([sweep], tmp_path / "out", figures=False, arm_by=["optimizer.step_phase"])
+    assert [a.label for a in rep.arms] == ["step_phase=false", "step_phase=true"]
+    with pytest.raises(report.ReportError, match="--arm-by nope"):
+        _quiet([sweep], tmp_path / "out2", figures=False, arm_by=["nope"])
+
+
+def test_ablation_arms_follow_the_sweep_order_and_get_the_factor_grid(tmp_path):
     s = tmp_path / "abl"
     n = 0
     for sp in (True, False):
         for dp in (True, False):
             for seed in (0, 1):
-                spec = JOBS[("iwpa", seed)]
-                write_job(s / str(n), "iwpa", seed, spec, params=_opt_params("iwpa", sp, dp))
+                write_job(s / str(n), "iwpa", seed, JOBS[("iwpa", seed)], params=opt_params("iwpa", sp, dp))
                 n += 1
-    res = report.build_report([s], tmp_path / "out", echo=lambda x: None)
-    labels = [a.label for a in res["arms"]]
-    assert "iwpa[step_phase=false,direction_phase=true]" in labels and len(labels) == 4
-    assert (tmp_path / "out" / "ablation.png").is_file() and (tmp_path / "out" / "ablation.svg").is_file()
-    assert "ablation.png" in (tmp_path / "out" / "report.md").read_text()
+    (s / "multirun.yaml").write_text(
+        "hydra:\n  sweeper:\n    params:\n      optimizer.step_phase: true,false\n"
+        "      optimizer.direction_phase: true,false\n      seed: range(2)\n")
+    rep = _quiet([s], tmp_path / "out")
+    labels = [a.label for a in rep.arms]
+    assert labels == ["iwpa[step_phase=true,direction_phase=true]", "iwpa[step_phase=true,direction_phase=false]",
+                      "iwpa[step_phase=false,direction_phase=true]", "iwpa[step_phase=false,direction_phase=false]"]
+    assert (tmp_path / "out" / "factor_grid.png").is_file() and (tmp_path / "out" / "factor_grid.svg").is_file()
+    assert "factor_grid.png" in (tmp_path / "out" / "report.md").read_text()
 
 
-def test_conditions_split_arms_and_tests_stay_within_them(tmp_path):
-    for iters, sub in ((3, "a"), (10, "b")):
+def test_budget_settings_split_arms_and_numbers_sort(tmp_path):
+    for iters, sub in ((10, "a"), (3, "b")):
         for n, (key, spec) in enumerate(JOBS.items()):
             write_job(tmp_path / sub / str(n), key[0], key[1], spec, iters=iters)
-    res = report.build_report([tmp_path / "a", tmp_path / "b"], tmp_path / "out", figures=False,
-                              echo=lambda x: None)
-    labels = [a.label for a in res["arms"]]
-    assert labels == ["wpa[budget.max_iterations=10]", "wpa[budget.max_iterations=3]",
-                      "iwpa[budget.max_iterations=10]", "iwpa[budget.max_iterations=3]"]
-    rows = [r for r in res["pairwise"] if r["metric"] == "terminal_time_s"]
-    assert len(rows) == 2
-    for r in rows:
-        assert r["arm_a"].endswith(f"[{r['condition']}]") and r["arm_b"].endswith(f"[{r['condition']}]")
-    assert len([r for r in res["friedman"] if r["metric"] == "terminal_time_s"]) == 2
+    rep = _quiet([tmp_path / "a", tmp_path / "b"], tmp_path / "out", figures=False)
+    assert [a.label for a in rep.arms] == ["iwpa[budget.max_iterations=3]", "iwpa[budget.max_iterations=10]",
+                                           "wpa[budget.max_iterations=3]", "wpa[budget.max_iterations=10]"]
+    assert len(rep.pairwise[rep.pairwise.metric == "terminal_time_s"]) == 6  # one group, four arms
 
 
 def test_overlapping_sweep_arguments_read_each_job_once(sweep, tmp_path):
-    res = report.build_report([sweep, sweep / "batch"], tmp_path / "out", figures=False, echo=lambda x: None)
-    assert len(res["jobs"]) == 7 and not res["warnings"]
+    rep = _quiet([sweep, sweep / "batch"], tmp_path / "out", figures=False)
+    assert len(rep.jobs) == 7 and not rep.warnings
+
+
+# --- figures ---------------------------------------------------------------------------------------------
 
 
 def test_figures_written(built):
-    res, out, _ = built
+    rep, out, _ = built
     for name in ("mission_seed0_wpa", "mission_seed0_iwpa", "convergence_seed0", "convergence_median",
-                 "ecdf", "terminal_time"):
+                 "ecdf", "terminal_time", "success_rate", "paths"):
         for ext in ("png", "svg"):
             f = out / f"{name}.{ext}"
             assert f.is_file() and f.stat().st_size > 1000, f
     md = (out / "report.md").read_text()
-    assert "](mission_seed0_wpa.png)" in md and "](ecdf.png)" in md
-    assert not (out / "ablation.png").exists()  # wpa vs iwpa alone is not an ablation
-    assert len(res["figures"]) == 6
+    assert "](mission_seed0_wpa.png)" in md and "](ecdf.png)" in md and "](success_rate.png)" in md
+    assert not (out / "factor_grid.png").exists()  # the arms differ in one factor only
+    assert len(rep.figures) == 8
+
+
+def test_convergence_figure_names_the_feasible_runs_when_the_median_is_not(tmp_path):
+    """One run of three feasible: the median is infeasible everywhere, but 'no feasible point in any
+    run' would be false (the old figure said it)."""
+    convs = [[(10, 200, 1.0), (20, 150, 0)], [(10, 300, 2.0), (20, 250, 1.0)], [(10, 300, 2.0), (20, 250, 1.0)]]
+    for seed, conv in enumerate(convs):
+        spec = ("timeout", 300.0, 100.0, 0, 150.0, seed == 0, 100.0, conv)
+        write_job(tmp_path / "s" / str(seed), "wpa", seed, spec)
+    rep = _quiet([tmp_path / "s"], tmp_path / "out", figures=False)
+    at = rep.anytime[0]
+    fig, ax = plt.subplots()
+    figures._curve_axes(ax, at, rep.arms, {"wpa": "k"}, legend=True)
+    texts = [t.get_text() for t in ax.texts]
+    labels = ax.get_legend_handles_labels()[1]
+    plt.close(fig)
+    assert "no feasible point in any run" not in texts
+    assert labels == ["wpa (n=3, median never feasible: 1 of 3 runs ever are)"]
+    # and with no feasible run at all, it says so
+    for seed in range(3):
+        write_job(tmp_path / "t" / str(seed), "wpa", seed,
+                  ("timeout", 300.0, 100.0, 0, 150.0, False, 100.0, convs[1]))
+    at = _quiet([tmp_path / "t"], tmp_path / "out2", figures=False).anytime[0]
+    fig, ax = plt.subplots()
+    figures._curve_axes(ax, at, rep.arms, {"wpa": "k"}, legend=True)
+    assert "no feasible point in any run" in [t.get_text() for t in ax.texts]
+    plt.close(fig)
 
 
 def test_report_md_holds_the_tables(built):
     _, out, _ = built
     md = (out / "report.md").read_text()
-    for part in ("## Summary per arm", "## Pairwise tests", "## Friedman tests", "## Anytime performance",
-                 "| `wpa` |", "Sweep directories:"):
+    for part in ("## Summary per arm", "## Tests of significance", "## Anytime performance", "| `wpa`",
+                 "Sweep directories:", "Arms are defined by `optimizer`"):
         assert part in md
+
+
+# --- the IOHprofiler export ------------------------------------------------------------------------------
+
+
+def test_ioh_export_reads_back_the_feasible_improvements(built, sweep, tmp_path):
+    rep = _quiet([sweep], tmp_path / "out", figures=False, ioh=tmp_path / "ioh")
+    files = sorted((tmp_path / "ioh").rglob("*.json"))
+    assert [f.relative_to(tmp_path / "ioh").as_posix() for f in files] == [
+        "iwpa/IOHprofiler_f1_paper.json", "wpa/IOHprofiler_f1_paper.json"]
+    back = ioh.read_ioh(tmp_path / "ioh" / "wpa" / "IOHprofiler_f1_paper.json")
+    meta = back["meta"]
+    assert meta["algorithm"]["name"] == "wpa" and meta["function_id"] == 1 and meta["maximization"] is False
+    assert meta["scenarios"][0]["dimension"] == 9
+    # wpa seed 0: (10, 200, infeasible), (20, 150), (40, 110); seed 1: (10, 150), (30, 130); seed 2 never
+    # feasible: left out of the export and listed.
+    assert [r.tolist() for r in back["runs"]] == [[[20, 150], [40, 110]], [[10, 150], [30, 130]]]
+    assert [r["evals"] for r in meta["scenarios"][0]["runs"]] == [40, 30]
+    assert [(j.result["seed"], why) for j, why in rep.ioh_left_out] == [
+        (2, "no feasible point in its convergence record")]
+
+
+def test_ioh_export_is_laid_out_as_ioh_writes_it(tmp_path):
+    """The same improvements through ioh's own Analyzer logger: same header line, same data lines, the
+    same meta-data keys (ioh numbers its functions itself and writes its own version)."""
+    ioh_pkg = pytest.importorskip("ioh")
+    write_static(tmp_path / "s" / "0", "de", 0, 1.0, conv=[(1, 9.0, 0.0), (20, 9.0, 0.0), (30, 4.0, 0.0),
+                                                          (50, 1.0, 0.0)], dim=3)
+    _quiet([tmp_path / "s"], tmp_path / "out", figures=False, ioh=tmp_path / "ours")
+    ours = next((tmp_path / "ours").rglob("*.json"))
+    values = iter([9.0] + [10.0] * 28 + [4.0] + [10.0] * 19 + [1.0])  # improvements at 1, 30 and 50
+    p = ioh_pkg.wrap_problem(lambda x: next(values), name="sphere", dimension=3, lb=-1, ub=1)
+    logger = ioh_pkg.logger.Analyzer(root=str(tmp_path), folder_name="theirs", algorithm_name="de")
+    p.attach_logger(logger)
+    for _ in range(50):
+        p(np.zeros(3))
+    p.reset()
+    logger.close()
+    theirs = next((tmp_path / "theirs").rglob("*.json"))
+    import json
+
+    m_ours, m_theirs = json.loads(ours.read_text()), json.loads(theirs.read_text())
+    assert set(m_ours) == set(m_theirs)
+    assert set(m_ours["scenarios"][0]) == set(m_theirs["scenarios"][0])
+    assert set(m_ours["scenarios"][0]["runs"][0]) == set(m_theirs["scenarios"][0]["runs"][0])
+    assert m_ours["attributes"] == m_theirs["attributes"]
+    dat_ours = (ours.parent / m_ours["scenarios"][0]["path"]).read_text().splitlines()
+    dat_theirs = (theirs.parent / m_theirs["scenarios"][0]["path"]).read_text().splitlines()
+    assert dat_ours == dat_theirs == ["evaluations raw_y", "1 9.0000000000", "30 4.0000000000",
+                                      "50 1.0000000000"]
+    assert m_ours["scenarios"][0]["runs"][0]["evals"] == m_theirs["scenarios"][0]["runs"][0]["evals"] == 50
 
 
 # --- command line ----------------------------------------------------------------------------------------
@@ -402,12 +500,13 @@ def test_cli_missing_and_empty_dirs(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and str(tmp_path / "empty") in err
 
 
-def test_cli_only_failures_exits_nonzero_but_reports(tmp_path, capsys):
+def test_cli_only_failures_exits_nonzero_but_reports(tmp_path):
     write_failed(tmp_path / "s" / "0", "wpa", 0)
     assert report.main([str(tmp_path / "s"), "--no-figures"]) == 1
     assert "1 failed" in (tmp_path / "s" / "report" / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_end_to_end_real_sweep(tmp_path):
     env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("HYDRA_FULL_ERROR", None)
@@ -416,16 +515,20 @@ def test_end_to_end_real_sweep(tmp_path):
            "optimizer.pack_size=12", "problem.max_time_s=4", "output.plots=false", f"hydra.sweep.dir={sweep_dir}"]
     p = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    p = subprocess.run([sys.executable, "-m", "metaopt.report", str(sweep_dir), "--seed-for-figures", "1"],
+    p = subprocess.run([sys.executable, "-m", "metaopt.report", str(sweep_dir), "--seed-for-figures", "1",
+                        "--ioh", str(tmp_path / "ioh")],
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert "4 ok, 0 failed" in p.stdout
+    assert "4 ok, 0 failed, 0 unreadable" in p.stdout
     md = (sweep_dir / "report" / "report.md").read_text()
     assert "4 ok, 0 failed" in md and "`wpa`" in md and "`iwpa`" in md
     rows = list(csv.DictReader((sweep_dir / "report" / "tidy.csv").open()))
-    assert len(rows) == 4 and {r["arm"] for r in rows} == {"wpa", "iwpa"}
+    # the sweep listed wpa first (+optimizer=wpa,iwpa on the command line, saved in multirun.yaml)
+    assert len(rows) == 4 and [r["arm"] for r in rows] == ["wpa", "wpa", "iwpa", "iwpa"]
+    summary = list(csv.DictReader((sweep_dir / "report" / "summary.csv").open()))
+    assert [r["arm"] for r in summary] == ["wpa", "iwpa"]
     assert (sweep_dir / "report" / "convergence_seed1.png").is_file()
-    # Every job's t = 0 record is read: the median curve spans the evaluations of all runs.
+    assert (sweep_dir / "report" / "mission_seed1_wpa.png").is_file()
     grid = [float(r["evaluations"]) for r in csv.DictReader((sweep_dir / "report" / "convergence_grid.csv").open())]
-    assert min(grid) > 0
-    assert stats.quantile(grid, 0.5) > 0
+    assert min(grid) > 0 and stats.quantile(grid, 0.5) > 0
+    assert Path(tmp_path / "ioh").is_dir()

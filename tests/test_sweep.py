@@ -51,6 +51,7 @@ def results(sweep: Path) -> dict[str, dict]:
     return {p.parent.name: json.loads(p.read_text()) for p in sweep.glob("*/result.json")}
 
 
+@pytest.mark.slow
 def test_progress_lines_and_resume(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
     args = ["-m", "+optimizer=wpa,iwpa", "seed=0,1", *SMALL, f"hydra.sweep.dir={sweep}"]
@@ -75,6 +76,7 @@ def test_progress_lines_and_resume(tmp_path: Path) -> None:
     assert after["2"]["terminal_time_s"] == before["2"]["terminal_time_s"]
 
 
+@pytest.mark.slow
 def test_resume_reruns_a_job_whose_config_changed(tmp_path: Path) -> None:
     out = tmp_path / "run"
     base = ["+optimizer=wpa", *SMALL, f"hydra.run.dir={out}"]
@@ -86,6 +88,7 @@ def test_resume_reruns_a_job_whose_config_changed(tmp_path: Path) -> None:
     assert second["seed"] == 5 and second["config_hash"] != first["config_hash"]
 
 
+@pytest.mark.slow
 def test_failing_job_leaves_error_file_and_keeps_the_others(tmp_path: Path) -> None:
     plugin = tmp_path / "my_plugins.py"
     plugin.write_text(PLUGIN)
@@ -101,6 +104,7 @@ def test_failing_job_leaves_error_file_and_keeps_the_others(tmp_path: Path) -> N
     assert "FAILED: this optimizer always fails" in proc.stdout
 
 
+@pytest.mark.slow
 def test_plugin_optimizer_runs_and_is_validated(tmp_path: Path) -> None:
     plugin = tmp_path / "my_plugins.py"
     plugin.write_text(PLUGIN)
@@ -117,6 +121,7 @@ def test_plugin_optimizer_runs_and_is_validated(tmp_path: Path) -> None:
     assert missing.returncode == 2 and "nope.py" in missing.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("launcher", ["submitit_local", "parallel"])
 def test_launchers(tmp_path: Path, launcher: str) -> None:
     sweep = tmp_path / "sweep"
@@ -127,6 +132,7 @@ def test_launchers(tmp_path: Path, launcher: str) -> None:
     assert sorted(r["optimizer"] for r in res.values()) == ["iwpa", "wpa"]
 
 
+@pytest.mark.slow
 def test_ablation_experiment_config(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
     proc = run(["-m", "+experiment=ablation", "seed=0", "budget.max_iterations=1", "problem.max_time_s=1",
@@ -146,6 +152,7 @@ def test_ablation_experiment_config(tmp_path: Path) -> None:
     assert off["terminal_time_s"] == ref["terminal_time_s"]
 
 
+@pytest.mark.slow
 def test_reference_lower_bound_in_plans_csv(tmp_path: Path) -> None:
     import csv
 
@@ -163,6 +170,7 @@ def test_reference_lower_bound_in_plans_csv(tmp_path: Path) -> None:
     assert json.loads((out / "result.json").read_text())["reference_lower_bound"] is True
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, needle",
     [

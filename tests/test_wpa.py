@@ -9,51 +9,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import ConstrainedSphere, RecordingProxy, Sphere
 
 import metaopt
 from metaopt import Budget, Ranking
 from metaopt.optimizers.iwpa import IWPA
 from metaopt.optimizers.wpa import WPA
-
-# --- problems ------------------------------------------------------------------------------------------
-
-
-class Sphere:
-    """Shifted sphere on an arbitrary box (plain array output)."""
-
-    def __init__(self, dim=3, lower=-5.0, upper=5.0, centre=None):
-        self.dim = dim
-        self.lower = np.broadcast_to(np.asarray(lower, float), (dim,)).copy()
-        self.upper = np.broadcast_to(np.asarray(upper, float), (dim,)).copy()
-        self.centre = np.linspace(1.3, -2.1, dim) if centre is None else np.asarray(centre, float)
-
-    def evaluate(self, X):
-        return ((X - self.centre) ** 2).sum(axis=1)
-
-
-class Constrained:
-    """Sphere centred at 2 with the constraint sum(x) <= 1, on an asymmetric box."""
-
-    dim = 3
-    lower = np.array([-3.0, -1.0, -2.0])
-    upper = np.array([4.0, 2.0, 0.5])
-
-    def evaluate(self, X):
-        return SimpleNamespace(objective=((X - 2.0) ** 2).sum(axis=1),
-                               violation=np.maximum(0.0, X.sum(axis=1) - 1.0))
-
-
-class Recorder:
-    """A problem proxy that keeps every batch it was asked to evaluate."""
-
-    def __init__(self, inner):
-        self.inner, self.dim, self.lower, self.upper = inner, inner.dim, inner.lower, inner.upper
-        self.batches = []
-
-    def evaluate(self, X):
-        self.batches.append(np.array(X, copy=True))
-        return self.inner.evaluate(X)
-
 
 # --- instrumentation -----------------------------------------------------------------------------------
 
@@ -130,7 +91,7 @@ def spy(base):
 def run_spy(base=WPA, problem=None, iterations=15, seed=0, **params):
     params.setdefault("pack_size", 40)
     opt = spy(base)(**params)
-    problem = problem if problem is not None else Constrained()
+    problem = problem if problem is not None else ConstrainedSphere(3)
     res = opt.minimize(problem, Budget(max_iterations=iterations), seed)
     assert res.iterations == iterations
     return opt, res
@@ -431,7 +392,7 @@ def test_besiege_is_greedy(base):
 @pytest.mark.parametrize("base", [WPA, IWPA])
 def test_renewal_replaces_the_worst(base):
     opt, _ = run_spy(base, pack_size=40, iterations=15)
-    box = Constrained()
+    box = ConstrainedSphere(3)
     for e in events(opt, "renew"):
         b, a = e["before"], e["after"]
         (X, _, _), = e["batches"]
@@ -472,7 +433,7 @@ BOXES = {
 @pytest.mark.parametrize("box", list(BOXES))
 def test_every_point_evaluated_stays_in_the_box(name, mode, box):
     inner, C = BOXES[box]
-    p = Recorder(inner)
+    p = RecordingProxy(inner)
     metaopt.make(name, pack_size=30, direction_mode=mode, step_factor=C).minimize(p, Budget(max_iterations=20), 0)
     X = np.vstack(p.batches)
     assert np.all(X >= p.lower) and np.all(X <= p.upper)
@@ -493,14 +454,14 @@ def _same(a, b):
 def test_same_seed_bit_identical(name):
     o = metaopt.make(name, pack_size=30)
     b = Budget(max_iterations=15)
-    _same(o.minimize(Constrained(), b, 7), o.minimize(Constrained(), b, 7))
-    _same(o.minimize(Constrained(), b, 7), o.minimize(Constrained(), b, np.random.default_rng(7)))
-    other = o.minimize(Constrained(), b, 8)
-    assert not np.array_equal(other.x, o.minimize(Constrained(), b, 7).x)
+    _same(o.minimize(ConstrainedSphere(3), b, 7), o.minimize(ConstrainedSphere(3), b, 7))
+    _same(o.minimize(ConstrainedSphere(3), b, 7), o.minimize(ConstrainedSphere(3), b, np.random.default_rng(7)))
+    other = o.minimize(ConstrainedSphere(3), b, 8)
+    assert not np.array_equal(other.x, o.minimize(ConstrainedSphere(3), b, 7).x)
 
 
 def test_iwpa_without_phases_is_wpa():
-    for problem in (Constrained(), Sphere(4)):
+    for problem in (ConstrainedSphere(3), Sphere(4)):
         for seed in (0, 3):
             w = metaopt.make("wpa", pack_size=30).minimize(problem, Budget(max_iterations=25), seed)
             i = metaopt.make("iwpa", pack_size=30, step_phase=False,

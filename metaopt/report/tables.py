@@ -1,0 +1,258 @@
+"""Tidy tables (pandas): one row per job, one row per replan, one row per arm; CSV and markdown output.
+
+- :func:`job_table` (``tidy.csv``): identification (sweep, job, status, reason, group, arm, the arm's
+  factors, seeds, overrides), every scalar of result.json flattened (``first_plan_objective``), the t = 0
+  lower bound where a run recorded one, and the metrics of :mod:`metaopt.report.metrics`;
+- :func:`replan_table` (``replans.csv``): every replan of every mission with its job's identification;
+- :func:`summary_table` (``summary.csv``): per arm, job counts, rates with Wilson intervals (binary
+  metrics) and median / quartiles / count (continuous metrics).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from metaopt import stats
+from metaopt.report.arms import Arm
+from metaopt.report.jobs import JobRecord
+from metaopt.report.metrics import METRICS, MISSION, Metric, derive, kind_of, num
+
+ID_COLUMNS = ("sweep", "job", "status", "reason", "group", "arm")
+
+
+# --- formatting -----------------------------------------------------------------------------------------
+
+
+def fmt(x: Any, sig: int = 4) -> str:
+    """A number for a markdown table: ``n/a`` for missing, ``inf``, integers as such, otherwise ``sig``
+    significant digits (trailing zeros dropped) without an exponent unless the magnitude calls for one."""
+    if x is None:
+        return "n/a"
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, int | np.integer):
+        return str(int(x))
+    x = float(x)
+    if math.isnan(x):
+        return "n/a"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    if x == 0:
+        return "0"
+    mag = math.floor(math.log10(abs(x)))
+    if mag >= 7 or mag < -4:
+        return f"{x:.{sig - 1}e}"
+    if x.is_integer():
+        return str(int(x))
+    # Trailing zeros carry no information in a table and make the cells harder to scan.
+    text = f"{x:.{max(0, sig - 1 - mag)}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def fmt_p(p: float) -> str:
+    """A p-value: ``n/a`` when undefined, three significant digits otherwise."""
+    if p is None or math.isnan(p):
+        return "n/a"
+    return f"{p:.3g}"
+
+
+def fmt_miq(m: float, q1: float, q3: float) -> str:
+    """``median [q25, q75]``, or ``n/a``."""
+    if math.isnan(m):
+        return "n/a"
+    return f"{fmt(m)} [{fmt(q1)}, {fmt(q3)}]"
+
+
+def fmt_rate(k: int, n: int, lo: float, hi: float) -> str:
+    """``k/n = rate [low, high]``, or ``n/a`` without trials."""
+    if not n:
+        return "n/a"
+    return f"{k}/{n} = {fmt(k / n, 3)} [{fmt(lo, 3)}, {fmt(hi, 3)}]"
+
+
+def markdown(df: pd.DataFrame) -> str:
+    """A GitHub markdown table of preformatted cells (pandas' ``to_markdown``; cells kept as written)."""
+    esc = df.astype(str).replace({r"\|": r"\\|"}, regex=True)
+    return esc.to_markdown(index=False, disable_numparse=True) + "\n"
+
+
+def write_csv(df: pd.DataFrame, path: Path) -> None:
+    """A table as CSV: infinities as ``inf``, missing values as empty cells, booleans as true/false."""
+    out = df.copy()
+    for c in out.columns:
+        if out[c].dtype == float:
+            # Counts in a column with gaps (failed jobs) become floats in pandas; write them as counts.
+            v = out[c].dropna().to_numpy()
+            if v.size and np.isfinite(v).all() and np.all(v == np.round(v)) and np.abs(v).max() < 2**53:
+                out[c] = out[c].astype("Int64")
+        elif out[c].dtype == bool:
+            out[c] = out[c].map({True: "true", False: "false"})
+        elif out[c].dtype == object:
+            out[c] = out[c].map(lambda v: "true" if v is True else "false" if v is False else v)
+    out.to_csv(path, index=False, na_rep="")
+
+
+# --- one row per job ------------------------------------------------------------------------------------
+
+
+def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested dicts to ``a_b`` keys, scalars only (lists such as ``x`` are left out)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "_"))
+        elif v is None or isinstance(v, bool | int | float | str):
+            out[key] = v
+    return out
+
+
+def t0_lower_bound(job: JobRecord) -> float:
+    """The lower bound a run recorded for its plan at t = 0 (a static run's ``lower_bound``, else the
+    ``lower_bound`` column of the first replan in plans.csv), ``nan`` when there is none."""
+    r = job.result
+    lb = num(r.get("lower_bound"))
+    if math.isfinite(lb):
+        return lb
+    run = job.run
+    if run is None or run.plans is None or "lower_bound" not in run.plans or run.plans.empty:
+        return math.nan
+    first = run.plans[run.plans["t"] == run.plans["t"].min()]["lower_bound"]
+    fin = first[np.isfinite(first.to_numpy(float))]
+    return float(fin.iloc[0]) if len(fin) else math.nan
+
+
+def job_table(jobs: Sequence[JobRecord], factors: Sequence[str]) -> pd.DataFrame:
+    """``tidy.csv``: one row per job (ok, failed or unreadable), see the module docstring."""
+    rows = []
+    for j in jobs:
+        row: dict[str, Any] = {"sweep": str(j.sweep), "job": j.rel, "status": j.status, "reason": j.reason,
+                               "group": j.group, "arm": j.arm}
+        for k in ("optimizer", *factors, "seed", "scenario_seed"):
+            row[k] = j.config.get(k)
+        row["overrides"] = " ".join(j.overrides)
+        if j.ok:
+            row["kind"] = kind_of(j.result)
+            for k, v in flatten(j.result).items():
+                row.setdefault(k, v)
+            row["t0_lower_bound"] = t0_lower_bound(j)
+            row.update(derive(j.result))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def replan_table(jobs: Sequence[JobRecord]) -> pd.DataFrame:
+    """``replans.csv``: one row per replan of every ok mission (plans.csv without the waypoints), with
+    ``gap_to_bound`` where the replan has a ``lower_bound`` (paper cost relative to it)."""
+    parts = []
+    for j in jobs:
+        if not j.ok or j.run is None or j.run.plans is None:
+            continue
+        df = j.run.replans()
+        if df.empty:
+            continue
+        if "lower_bound" in df:
+            lb = df["lower_bound"].astype(float)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                df["gap_to_bound"] = (df["paper_cost"].astype(float) - lb) / lb.abs()
+        df.insert(0, "job", j.rel)
+        df.insert(0, "sweep", str(j.sweep))
+        for i, k in enumerate(("group", "arm", "seed", "scenario_seed")):
+            df.insert(2 + i, k, j.config.get(k) if k not in ("group", "arm") else getattr(j, k))
+        parts.append(df)
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
+# --- one row per arm ------------------------------------------------------------------------------------
+
+
+def arm_kind(arm: Arm) -> str:
+    """``mission`` or ``static``, from the arm's ok jobs."""
+    return kind_of(arm.jobs[0].result) if arm.jobs else MISSION
+
+
+def values(arm: Arm, metric: str) -> np.ndarray:
+    """The metric over the arm's ok jobs, shape ``(jobs,)`` (``nan`` where not applicable)."""
+    return np.array([derive(j.result).get(metric, math.nan) for j in arm.jobs], dtype=float)
+
+
+def _describe(v: np.ndarray, metric: Metric) -> dict[str, float]:
+    v = v[~np.isnan(v)]
+    if metric.finite_only:
+        v = v[np.isfinite(v)]
+    m, q1, q3 = stats.median_iqr(v)
+    return {"median": m, "q25": q1, "q75": q3, "n": int(v.size)}
+
+
+def summary_table(arms: Sequence[Arm], factors: Sequence[str], confidence: float = 0.95) -> pd.DataFrame:
+    """``summary.csv``: one row per arm (see the module docstring); failed and unreadable jobs are
+    counted but are in no rate or median."""
+    rows = []
+    for a in arms:
+        kind = arm_kind(a)
+        other = Counter(j.status for j in a.other)
+        row: dict[str, Any] = {"group": a.group, "arm": a.label, "kind": kind}
+        row.update({k: a.factors.get(k) for k in factors})
+        row.update({"jobs_ok": len(a.jobs), "jobs_failed": other.get("failed", 0),
+                    "jobs_unreadable": other.get("unreadable", 0)})
+        if kind == MISSION:
+            outcomes = Counter(str(j.result.get("outcome")) for j in a.jobs)
+            for o in ("success", "shot_down", "timeout", *sorted(set(outcomes) - {"success", "shot_down",
+                                                                                  "timeout"})):
+                row[f"outcome_{o}"] = outcomes.get(o, 0)
+        for m in METRICS[kind]:
+            v = values(a, m.name)
+            if m.kind == "binary":
+                v = v[~np.isnan(v)]
+                k, n = int(v.sum()), int(v.size)
+                lo, hi = stats.wilson_interval(k, n, confidence)
+                row.update({f"{m.name}_k": k, f"{m.name}_n": n, f"{m.name}_rate": k / n if n else math.nan,
+                            f"{m.name}_ci_low": lo, f"{m.name}_ci_high": hi})
+            else:
+                row.update({f"{m.name}_{s}": x for s, x in _describe(v, m).items()})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def summary_markdown(summary: pd.DataFrame) -> str:
+    """The summary as one markdown table per problem type, with a legend."""
+    out = []
+    for kind in (MISSION, "static"):
+        rows = summary[summary["kind"] == kind] if len(summary) else summary
+        if rows.empty:
+            continue
+        metrics = METRICS[kind]
+        cells = []
+        for _, r in rows.iterrows():
+            c = {"arm": f"`{r['arm']}`"}
+            if summary["group"].nunique() > 1:
+                c["group"] = str(r["group"])
+            c["jobs ok / failed / unreadable"] = (f"{r['jobs_ok']} / {r['jobs_failed']} / "
+                                                  f"{r['jobs_unreadable']}")
+            for m in metrics:
+                if m.kind == "binary":
+                    c[f"{m.label} [Wilson 95%]"] = fmt_rate(int(r[f"{m.name}_k"]), int(r[f"{m.name}_n"]),
+                                                            r[f"{m.name}_ci_low"], r[f"{m.name}_ci_high"])
+                else:
+                    c[m.label] = fmt_miq(r[f"{m.name}_median"], r[f"{m.name}_q25"], r[f"{m.name}_q75"])
+            cells.append(c)
+        title = "Missions" if kind == MISSION else "Static problems"
+        out += [f"### {title}", "", markdown(pd.DataFrame(cells))]
+        out += [legend(metrics), ""]
+    return "\n".join(out)
+
+
+def legend(metrics: Iterable[Metric]) -> str:
+    """What the cells of a summary table are."""
+    parts = [f"`{m.label}`: {m.description}" + (" (median over the finite values)" if m.finite_only else "")
+             for m in metrics]
+    return ("Cells are median [25th, 75th percentile] over the arm's ok jobs (linear interpolation between "
+            "order statistics), or k/n = rate [Wilson score 95 % interval] for yes/no metrics; failed and "
+            "unreadable jobs are counted apart and are in no cell. " + "; ".join(parts) + ".")
