@@ -389,7 +389,7 @@ def _check_fields(path: Path, data: Mapping[str, Any], fields: Mapping[str, tupl
         if v is None and nullable:
             continue
         if not _is(v, kind):
-            raise RunFileError(path, f"field {prefix}{key!r} is {v!r} ({_kind_of(v)}); expected {kind}")
+            raise RunFileError(path, f"field '{prefix}{key}' is {v!r} ({_kind_of(v)}); expected {kind}")
 
 
 def check_result(path: Path, data: Any) -> dict[str, Any]:

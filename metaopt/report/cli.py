@@ -81,7 +81,10 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line; returns the exit status (2 for a user error, 1 when no job succeeded)."""
-    args = parser().parse_args(argv)
+    try:
+        args = parser().parse_args(argv)
+    except SystemExit as e:  # --help, or a bad option (already reported in one line)
+        return int(e.code or 0)
     out = args.out if args.out is not None else args.sweeps[0] / "report"
     arm_by = [k.strip() for k in args.arm_by.split(",") if k.strip()] if args.arm_by is not None else None
     try:

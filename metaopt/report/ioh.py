@@ -108,6 +108,7 @@ def write_ioh(groups: Mapping[str, Sequence[Arm]],
     written and the jobs left out with the reason."""
     written: list[Path] = []
     left_out: list[tuple[JobRecord, str]] = []
+    out.mkdir(parents=True, exist_ok=True)
     for fid, (group, arms) in enumerate(groups.items(), start=1):
         fname = _name(group)
         for arm in arms:

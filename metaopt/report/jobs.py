@@ -134,19 +134,25 @@ def find_job_dirs(sweep: Path) -> list[Path]:
 def read_job(path: Path, sweep: Path) -> JobRecord:
     """Read one job directory; never raises for what its files hold (see the module docstring)."""
     job = JobRecord(path, sweep, "ok")
+    ov = cfg = hydra_error = None
     try:
         ov = _yaml(path / ".hydra" / "overrides.yaml")
-        job.overrides = [str(o) for o in ov] if isinstance(ov, list) else []
         cfg = _yaml(path / ".hydra" / "config.yaml")
-        cfg = cfg if isinstance(cfg, dict) else None
-        if not (path / RESULT).exists():
-            job.status, job.reason = "failed", _error_line(path / "error.txt")
-            job.config = flat_config(cfg, None)
-            return job
-        job.run = read_run(path)
-        job.config = flat_config(cfg, job.run.result)
     except RunFileError as e:
-        job.status, job.reason, job.run = "unreadable", str(e), None
+        hydra_error = e
+    job.overrides = [str(o) for o in ov] if isinstance(ov, list) else []
+    cfg = cfg if isinstance(cfg, dict) else None
+    job.config = flat_config(cfg, None)  # where the job belongs even when its own files cannot be read
+    if not (path / RESULT).exists():
+        job.status, job.reason = "failed", _error_line(path / "error.txt")
+    else:
+        try:
+            job.run = read_run(path)
+            job.config = flat_config(cfg, job.run.result)
+        except RunFileError as e:
+            job.status, job.reason = "unreadable", str(e)
+    if hydra_error is not None:
+        job.status, job.reason, job.run = "unreadable", str(hydra_error), None
     return job
 
 
