@@ -9,6 +9,7 @@ nav:
   - Getting started: index.md
   - Algorithms as implemented: algorithms.md
   - Results: results.md
+  - Run files and reports: files.md
   - Performance: performance.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md

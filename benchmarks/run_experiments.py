@@ -38,30 +38,41 @@ def git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
 
+def _embed(path: Path) -> list[str]:
+    """A report's markdown file, its own headings made sub-headings of this page's section."""
+    text = path.read_text().strip()
+    return [("##" + ln) if ln.startswith("#") else ln for ln in text.splitlines()] + [""]
+
+
 def section(name: str, command: str, report_cmd: str) -> str:
     out = ROOT / "docs" / "results" / name
     parts = [f"## {name}: {EXPERIMENTS[name]}", "",
              f"Sweep: `{command}`  ", f"Report: `{report_cmd}` ([full report](results/{name}/report.md))",
              ""]
-    for table in ("summary.md", "friedman.md"):
-        path = out / table
-        if path.exists():
-            text = path.read_text().strip()
-            # The reports' own headings become sub-headings of this section.
-            parts += [ln.replace("# ", "### ", 1) if ln.startswith("# ") else ln
-                      for ln in text.splitlines()] + [""]
+    parts += _embed(out / "summary.md")
+    # Two arms: the paired tests themselves (Wilcoxon, McNemar); more: Friedman with average ranks, the
+    # pairwise post-hoc tests being in the full report.
+    arms = len(list(csv.DictReader((out / "summary.csv").open())))
+    if arms >= 3:
+        parts += _embed(out / "friedman.md")
+        parts += ["Pairwise post-hoc tests (Wilcoxon, McNemar; Holm): "
+                  f"[pairwise.md](results/{name}/pairwise.md).", ""]
+    else:
+        parts += _embed(out / "pairwise.md")
     parts += _outcomes_by_feasibility(out / "tidy.csv")
-    for fig, caption in (("terminal_time.png", "terminal time per arm, each mission marked by outcome"),
+    for fig, caption in (("success_rate.png", "success rate per arm with its Wilson 95 % interval"),
+                         ("terminal_time.png", "terminal time per arm, each mission marked by outcome"),
+                         ("paths.png", "UAV0's flown path in every mission, per arm, coloured by outcome"),
                          ("convergence_median.png", "convergence at t = 0 against evaluations: median "
-                          "and interquartile band"),
+                          "and interquartile band of the gap to the reference"),
                          ("ecdf.png", "runtime ECDF at t = 0: fraction of runs within the target gap "
                           "to the reference"),
-                         ("ablation.png", "the phase-factor ablation, 2 x 2")):
+                         ("factor_grid.png", "median convergence per combination of the two factors")):
         if (out / fig).exists():
             parts += [f"![{caption}](results/{name}/{fig})", "", f"*{caption}*", ""]
     missions = sorted(out.glob("mission_seed*.png"))[:6]
     if missions:
-        parts += ["Missions (t = 0, middle, end) for one seed:", ""]
+        parts += ["Missions (t = 0, middle, end; clearance and heading change below) for one seed:", ""]
         parts += [f"![{p.stem}](results/{name}/{p.name})" for p in missions] + [""]
     return "\n".join(parts)
 

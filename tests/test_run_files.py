@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -187,3 +188,11 @@ def test_the_app_writes_its_files_then_draws_from_them(tmp_path):
     for name in ("trajectory.csv", "plans.csv", "convergence.csv", "mission.png", "convergence.png", "mission.gif"):
         assert (tmp_path / name).is_file(), name
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_docs_list_the_declared_columns():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "files.md").read_text()
+    for fmt in (run_files.TRAJECTORY, run_files.PLANS, run_files.CONVERGENCE):
+        begin = f"<!-- BEGIN COLUMNS {fmt.file_name} -->\n"
+        block = text[text.index(begin) + len(begin):text.index("<!-- END COLUMNS -->", text.index(begin))]
+        assert block.strip() == fmt.describe(), fmt.file_name

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -172,6 +173,44 @@ def test_quantile_type7_and_infinity():
     v = np.random.default_rng(1).normal(size=17)
     for q in (0.1, 0.25, 0.5, 0.9):
         assert stats.quantile(v, q) == pytest.approx(np.quantile(v, q))
+
+
+def test_quantile_is_hand_written_because_numpy_gives_nan_next_to_infinity():
+    """numpy interpolates inf - inf = nan where an infinite order statistic is involved; a run ranked
+    worst (+inf) must give an infinite quantile instead, or a median band would vanish."""
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert math.isnan(np.quantile([1.0, 2.0, math.inf], 0.75))
+        assert math.isnan(np.quantile([math.inf, math.inf], 0.5))
+    assert stats.quantile([1.0, 2.0, math.inf], 0.75) == math.inf
+    assert stats.quantile([math.inf, math.inf], 0.5) == math.inf
+
+
+# --- McNemar -------------------------------------------------------------------------------------------
+
+
+def test_mcnemar_exact_by_hand():
+    # pairs (A, B): (1,0) x3, (0,1) x1, (1,1) x2, (0,0) x1 -> b = 3, c = 1; two-sided exact binomial
+    # p of 3 successes in 4 at 1/2: 2 * P(X >= 3) = 2 * 5/16 = 0.625.
+    a = [1, 1, 1, 0, 1, 1, 0]
+    b = [0, 0, 0, 1, 1, 1, 0]
+    t = stats.mcnemar_exact(a, b)
+    assert (t.n_pairs, t.b, t.c) == (7, 3, 1) and t.pvalue == pytest.approx(0.625)
+    assert t.odds_ratio == 3.0 and t.difference == pytest.approx(2 / 7)
+    assert (t.rate_a, t.rate_b) == pytest.approx((5 / 7, 3 / 7))
+
+
+def test_mcnemar_exact_edges():
+    t = stats.mcnemar_exact([1, 0, 1], [1, 0, 1])
+    assert t.b == t.c == 0 and math.isnan(t.pvalue) and t.note == "no discordant pair"
+    assert math.isnan(t.odds_ratio)
+    t = stats.mcnemar_exact([1, 1, 1, 1, 1, 1], [0, 0, 0, 0, 0, 0])
+    assert t.odds_ratio == math.inf and t.pvalue == pytest.approx(2 / 64)
+    t = stats.mcnemar_exact([1, math.nan], [0, 1])  # the pair with a missing value is dropped
+    assert (t.n_pairs, t.b, t.c) == (1, 1, 0)
+    assert stats.mcnemar_exact([], []).note == "n < 1"
+    with pytest.raises(ValueError):
+        stats.mcnemar_exact([1, 0], [1])
 
 
 def test_step_interp_best_so_far():

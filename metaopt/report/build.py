@@ -3,8 +3,9 @@ and write them with ``report.md`` into the report directory.
 
 Files written: ``tidy.csv`` (one row per job), ``replans.csv`` (one row per replan), ``summary.csv`` /
 ``summary.md`` (one row per arm), ``pairwise.csv``, ``friedman.csv``, ``ranks.csv`` and
-``significance.md`` (tests), ``anytime.csv`` / ``anytime.md``, ``convergence_grid.csv``, ``ecdf.csv``
-(convergence), the figures of :mod:`metaopt.report.figures`, and ``report.md`` tying it all together.
+``significance.md`` (tests; ``friedman.md`` and ``pairwise.md`` hold its two parts), ``anytime.csv`` /
+``anytime.md``, ``convergence_grid.csv``, ``ecdf.csv`` (convergence), the figures of
+:mod:`metaopt.report.figures`, and ``report.md`` tying it all together.
 """
 
 from __future__ import annotations
@@ -105,8 +106,10 @@ def build_report(sweeps: Sequence[Path], out: Path, target_gap: float = 0.01,
     fr, ranks = significance.friedman_tests(groups)
     for df, name in ((pw, "pairwise.csv"), (fr, "friedman.csv"), (ranks, "ranks.csv")):
         tables.write_csv(df, out / name)
-    (out / "significance.md").write_text(significance.significance_markdown(pw, fr, ranks, groups),
-                                         encoding="utf-8")
+    for name, parts in (("significance.md", ("friedman", "pairwise")), ("friedman.md", ("friedman",)),
+                        ("pairwise.md", ("pairwise",))):
+        text = significance.significance_markdown(pw, fr, ranks, groups, parts)
+        (out / name).write_text(text, encoding="utf-8")
     echo(f"  wrote tidy ({len(tidy)} jobs), replans ({len(replans)}), summary ({len(summary)} arms), "
          f"{len(pw)} pairwise and {len(fr)} Friedman tests")
 
@@ -189,7 +192,8 @@ def render(rep: Report, sweeps: Sequence[Path], target_gap: float, at_table: pd.
             svg = Path(name).with_suffix(".svg").name
             lines += [f"### {title}", "", f"![{title}]({name}) ([SVG]({svg}))", ""]
     lines += ["## Files", "", "tidy.csv (one row per job), replans.csv (one row per replan), summary.csv/.md "
-              "(one row per arm), pairwise.csv, friedman.csv, ranks.csv, significance.md, anytime.csv/.md, "
+              "(one row per arm), pairwise.csv, friedman.csv, ranks.csv, significance.md (= friedman.md + "
+              "pairwise.md), anytime.csv/.md, "
               "convergence_grid.csv, ecdf.csv.", ""]
     return "\n".join(lines)
 

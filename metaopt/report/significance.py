@@ -158,8 +158,10 @@ def _pairwise_md(rows: pd.DataFrame) -> str:
 
 
 def significance_markdown(pw: pd.DataFrame, fr: pd.DataFrame, ranks: pd.DataFrame,
-                          groups: Mapping[str, Sequence[Arm]]) -> str:
-    """Per group: the Friedman test and average ranks (three or more arms), then the pairwise tests."""
+                          groups: Mapping[str, Sequence[Arm]],
+                          parts: Sequence[str] = ("friedman", "pairwise")) -> str:
+    """Per group: the Friedman test and average ranks (three or more arms), then the pairwise tests
+    (``parts`` chooses which)."""
     out: list[str] = []
     for g, arms in groups.items():
         if len(groups) > 1:
@@ -169,7 +171,7 @@ def significance_markdown(pw: pd.DataFrame, fr: pd.DataFrame, ranks: pd.DataFram
             continue
         out += [pairing_statement(arms), ""]
         metrics = {m.name: m for m in tested(arms)}
-        if len(arms) >= 3 and not fr.empty:
+        if "friedman" in parts and len(arms) >= 3 and not fr.empty:
             out += ["Friedman test (scipy.stats.friedmanchisquare, chi-square approximation) over the arms, "
                     "on the blocks where every arm has a value; ranks within a block: 1 = lowest (best), "
                     "ties averaged, worst outcomes tied last. The pairwise tests below are its post-hoc "
@@ -184,6 +186,8 @@ def significance_markdown(pw: pd.DataFrame, fr: pd.DataFrame, ranks: pd.DataFram
                 table = pd.DataFrame({"arm": "`" + rk["arm"] + "`",
                                       "average rank": rk["average_rank"].map(lambda v: fmt(v, 3))})
                 out += [line + ".", "", markdown(table), ""]
+        if "pairwise" not in parts:
+            continue
         out += [METHOD, ""]
         rows = pw[pw["group"] == g] if not pw.empty else pw
         for name, met in metrics.items():
