@@ -99,7 +99,7 @@ def build_report(sweeps: Sequence[Path], out: Path, target_gap: float = 0.01,
     tables.write_csv(tidy, out / "tidy.csv")
     replans = tables.replan_table(jobs)
     tables.write_csv(replans, out / "replans.csv")
-    summary = tables.summary_table(arms, factors)
+    summary = tables.summary_table(tidy, arms, factors)
     tables.write_csv(summary, out / "summary.csv")
     (out / "summary.md").write_text(tables.summary_markdown(summary), encoding="utf-8")
     pw = significance.pairwise_tests(groups)

@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import math
-from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -183,42 +182,69 @@ def values(arm: Arm, metric: str) -> np.ndarray:
     return np.array([derive(j.result).get(metric, math.nan) for j in arm.jobs], dtype=float)
 
 
-def _describe(v: np.ndarray, metric: Metric) -> dict[str, float]:
-    v = v[~np.isnan(v)]
-    if metric.finite_only:
-        v = v[np.isfinite(v)]
-    m, q1, q3 = stats.median_iqr(v)
-    return {"median": m, "q25": q1, "q75": q3, "n": int(v.size)}
+def _quartiles(metric: Metric) -> dict[str, Any]:
+    """Aggregations of a continuous metric: median and quartiles tolerating ``+inf`` (pandas'
+    quantiles give ``nan`` next to an infinity, see metaopt.stats.quantile), and the count."""
+
+    def keep(v: pd.Series) -> np.ndarray:
+        x = v.to_numpy(float)
+        x = x[~np.isnan(x)]
+        return x[np.isfinite(x)] if metric.finite_only else x
+
+    return {"median": lambda v: stats.quantile(keep(v), 0.5), "q25": lambda v: stats.quantile(keep(v), 0.25),
+            "q75": lambda v: stats.quantile(keep(v), 0.75), "n": lambda v: int(keep(v).size)}
 
 
-def summary_table(arms: Sequence[Arm], factors: Sequence[str], confidence: float = 0.95) -> pd.DataFrame:
-    """``summary.csv``: one row per arm (see the module docstring); failed and unreadable jobs are
-    counted but are in no rate or median."""
-    rows = []
-    for a in arms:
-        kind = arm_kind(a)
-        other = Counter(j.status for j in a.other)
-        row: dict[str, Any] = {"group": a.group, "arm": a.label, "kind": kind}
-        row.update({k: a.factors.get(k) for k in factors})
-        row.update({"jobs_ok": len(a.jobs), "jobs_failed": other.get("failed", 0),
-                    "jobs_unreadable": other.get("unreadable", 0)})
+def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str],
+                  confidence: float = 0.95) -> pd.DataFrame:
+    """``summary.csv``: one row per arm, in arm order (see the module docstring), by group-bys of the
+    tidy table; failed and unreadable jobs are counted but are in no rate or median."""
+    order = [a.label for a in arms]
+    counts = tidy.groupby("arm")["status"].value_counts().unstack(fill_value=0)
+    counts = counts.reindex(index=order, columns=["ok", "failed", "unreadable"], fill_value=0)
+    out = pd.DataFrame({"group": [a.group for a in arms], "arm": order,
+                        "kind": [arm_kind(a) for a in arms]}).set_index("arm", drop=False)
+    for k in factors:
+        out[k] = [a.factors.get(k) for a in arms]
+    out["jobs_ok"], out["jobs_failed"], out["jobs_unreadable"] = (counts["ok"], counts["failed"],
+                                                                  counts["unreadable"])
+    ok = tidy[tidy["status"] == "ok"]
+    for kind in (MISSION, "static"):
+        rows = ok[ok["kind"] == kind] if "kind" in ok else ok.iloc[:0]
+        if rows.empty:
+            continue
+        g = rows.groupby("arm", sort=False)
         if kind == MISSION:
-            outcomes = Counter(str(j.result.get("outcome")) for j in a.jobs)
-            for o in ("success", "shot_down", "timeout", *sorted(set(outcomes) - {"success", "shot_down",
-                                                                                  "timeout"})):
-                row[f"outcome_{o}"] = outcomes.get(o, 0)
+            outcomes = g["outcome"].value_counts().unstack(fill_value=0)
+            known = ("success", "shot_down", "timeout")
+            for o in (*known, *sorted(set(outcomes.columns) - set(known))):
+                out.loc[outcomes.index, f"outcome_{o}"] = outcomes[o] if o in outcomes else 0
         for m in METRICS[kind]:
-            v = values(a, m.name)
             if m.kind == "binary":
-                v = v[~np.isnan(v)]
-                k, n = int(v.sum()), int(v.size)
-                lo, hi = stats.wilson_interval(k, n, confidence)
-                row.update({f"{m.name}_k": k, f"{m.name}_n": n, f"{m.name}_rate": k / n if n else math.nan,
-                            f"{m.name}_ci_low": lo, f"{m.name}_ci_high": hi})
+                k, n = g[m.name].sum(min_count=0), g[m.name].count()
+                ci = [stats.wilson_interval(int(k[a]), int(n[a]), confidence) for a in k.index]
+                out.loc[k.index, f"{m.name}_k"] = k.astype(int)
+                out.loc[k.index, f"{m.name}_n"] = n
+                out.loc[k.index, f"{m.name}_rate"] = (k / n).where(n > 0)
+                out.loc[k.index, f"{m.name}_ci_low"] = [lo for lo, _ in ci]
+                out.loc[k.index, f"{m.name}_ci_high"] = [hi for _, hi in ci]
             else:
-                row.update({f"{m.name}_{s}": x for s, x in _describe(v, m).items()})
-        rows.append(row)
-    return pd.DataFrame(rows)
+                agg = g[m.name].agg(**_quartiles(m))
+                for stat in agg.columns:
+                    out.loc[agg.index, f"{m.name}_{stat}"] = agg[stat]
+    # Arms without an ok job (or columns no arm had) read as no trials, not as missing columns.
+    for kind in set(out["kind"]):
+        for m in METRICS[kind]:
+            binary = ("k", "n", "rate", "ci_low", "ci_high")
+            for st in binary if m.kind == "binary" else ("median", "q25", "q75", "n"):
+                col = f"{m.name}_{st}"
+                if col not in out:
+                    out[col] = math.nan
+                if st in ("k", "n"):
+                    out[col] = out[col].fillna(0).astype(int)
+    for col in [c for c in out.columns if c.startswith("outcome_")]:
+        out[col] = out[col].fillna(0).astype(int)
+    return out.reset_index(drop=True)
 
 
 def summary_markdown(summary: pd.DataFrame) -> str:
