@@ -41,7 +41,7 @@ def git(*args: str) -> str:
 def _embed(path: Path) -> list[str]:
     """A report's markdown file, its own headings made sub-headings of this page's section."""
     text = path.read_text().strip()
-    return [("##" + ln) if ln.startswith("#") else ln for ln in text.splitlines()] + [""]
+    return [("#" + ln) if ln.startswith("#") else ln for ln in text.splitlines()] + [""]
 
 
 def section(name: str, command: str, report_cmd: str) -> str:

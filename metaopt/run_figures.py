@@ -184,9 +184,10 @@ def _legend_handles(run: Run) -> list[Any]:
     return handles
 
 
-def mission_title(run: Run) -> str:
+def mission_title(run: Run, label: str | None = None) -> str:
+    """``LABEL: OUTCOME at t = ... s (seeds)``; the label defaults to the optimizer's name."""
     r = run.result
-    return (f"{r.get('optimizer', '?')}: {r.get('outcome', '?')} at t = {terminal_time(run):.2f} s "
+    return (f"{label or r.get('optimizer', '?')}: {r.get('outcome', '?')} at t = {terminal_time(run):.2f} s "
             f"(seed {r.get('seed')}, scenario_seed {r.get('scenario_seed')})")
 
 

@@ -416,7 +416,7 @@ def test_convergence_figure_names_the_feasible_runs_when_the_median_is_not(tmp_p
     labels = ax.get_legend_handles_labels()[1]
     plt.close(fig)
     assert "no feasible point in any run" not in texts
-    assert labels == ["wpa (n=3, median never feasible: 1 of 3 runs ever are)"]
+    assert labels == ["wpa (n=3, median never feasible; feasible runs: 1 of 3)"]
     # and with no feasible run at all, it says so
     for seed in range(3):
         write_job(tmp_path / "t" / str(seed), "wpa", seed,

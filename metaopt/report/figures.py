@@ -99,9 +99,11 @@ def _curve_axes(ax: Any, at: Anytime, arms: Sequence[Arm], colours: Mapping[str,
         n = int(c["runs"][0])
         ever = int(round(at.curves[a.label]["feasible"][-1] * n))
         note = ("" if np.isfinite(c["median"]).any()
-                else f", median never feasible: {ever} of {n} runs ever are")
-        _band(ax, at.grid, c, colours[a.label], f"{a.label} (n={n}{note})" if legend else None, top,
-              GAP_FLOOR if use_gap else None)
+                else f"median never feasible; feasible runs: {ever} of {n}")
+        _band(ax, at.grid, c, colours[a.label], f"{a.label} (n={n}" + (f", {note})" if note else ")")
+              if legend else None, top, GAP_FLOOR if use_gap else None)
+        if note and not legend and ever:
+            ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", fontsize=8)
     if not any(np.nanmax(at.curves[a.label]["feasible"]) > 0 for a in shown):
         ax.text(0.5, 0.5, "no feasible point in any run", transform=ax.transAxes, ha="center")
     if use_gap:
@@ -360,7 +362,7 @@ def _group_figures(g: str, arms: Sequence[Arm], at: Anytime, summary: pd.DataFra
     if mission:
         s, ss, pick = seed_jobs(arms, seed)
         for label, j in pick.items():
-            fig = run_figures.mission_figure(j.run, title=f"{label}: " + run_figures.mission_title(j.run))
+            fig = run_figures.mission_figure(j.run, title=run_figures.mission_title(j.run, label))
             figs.append((f"Mission of {label}, seed {s}", save(fig, out, f"mission_seed{s}_{slug(label)}")))
         curves = {a: j.run.convergence for a, j in pick.items() if j.run.convergence is not None}
         if curves:
