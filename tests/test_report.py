@@ -476,9 +476,15 @@ def test_ioh_export_is_laid_out_as_ioh_writes_it(tmp_path):
     import json
 
     m_ours, m_theirs = json.loads(ours.read_text()), json.loads(theirs.read_text())
-    assert set(m_ours) == set(m_theirs)
-    assert set(m_ours["scenarios"][0]) == set(m_theirs["scenarios"][0])
-    assert set(m_ours["scenarios"][0]["runs"][0]) == set(m_theirs["scenarios"][0]["runs"][0])
+    # every key we write is one ioh writes (ioh versions may add keys), and IOHanalyzer's reader
+    # (read_index_file__json) finds every key it reads
+    assert set(m_ours) <= set(m_theirs)
+    assert {"version", "suite", "function_id", "function_name", "maximization", "algorithm", "attributes",
+            "scenarios"} <= set(m_ours) and "name" in m_ours["algorithm"]
+    assert set(m_ours["scenarios"][0]) <= set(m_theirs["scenarios"][0]) == {"dimension", "path", "runs"}
+    run = m_ours["scenarios"][0]["runs"][0]
+    assert set(run) <= set(m_theirs["scenarios"][0]["runs"][0]) and {"instance", "evals", "best"} <= set(run)
+    assert {"y", "x"} <= set(run["best"])
     assert m_ours["attributes"] == m_theirs["attributes"]
     dat_ours = (ours.parent / m_ours["scenarios"][0]["path"]).read_text().splitlines()
     dat_theirs = (theirs.parent / m_theirs["scenarios"][0]["path"]).read_text().splitlines()
