@@ -14,6 +14,7 @@ import argparse
 import csv
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -121,6 +122,8 @@ def main() -> None:
                    f"hydra.sweep.dir=sweeps/{name} resume=true")
         sh([sys.executable, "-m", "metaopt", "-m", f"+experiment={name}",
             f"hydra/launcher={args.launcher}", f"hydra.sweep.dir=sweeps/{name}", "resume=true"])
+        # A fresh report directory: files of an older report (other figure names) must not linger.
+        shutil.rmtree(ROOT / "docs" / "results" / name, ignore_errors=True)
         report_cmd = (f"python -m metaopt.report sweeps/{name} --out docs/results/{name} "
                       f"--lower-bound {lower_bound!r}")
         sh([sys.executable, "-m", "metaopt.report", f"sweeps/{name}", "--out", f"docs/results/{name}",
