@@ -10,6 +10,7 @@ nav:
   - Algorithms as implemented: algorithms.md
   - What each object accepts: inputs.md
   - Results: results.md
+  - Run files and reports: files.md
   - Performance: performance.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md

@@ -299,9 +299,10 @@ class EqualStepProblem(PlanProblem):
     def _setup(self) -> None:
         self.seg_dx_m = self.length_m / (self.n_points + 1)
         self.stations_m = self.seg_dx_m * np.arange(1, self.n_points + 1)
-        self.lower, self.upper = geometry.station_box(
-            self.start, self.theta_rad, self.stations_m, self.half_width_m
-        )
+        lower, upper = geometry.station_box(self.start, self.theta_rad, self.stations_m, self.half_width_m)
+        # S and T lie in the (convex) square, so the straight line y' = 0 always does: rounding in the
+        # box of a line along a wall must not exclude it.
+        self.lower, self.upper = np.minimum(lower, 0.0), np.maximum(upper, 0.0)
 
     def max_path_length_m(self) -> float:
         lo = np.concatenate([[0.0], self.lower, [0.0]])
