@@ -212,6 +212,7 @@ class Evaluator:
         self.best_objective = math.inf
         self.best_violation = math.inf
         self._has_best = False
+        self.x0: NDArray[np.float64] | None = None  # starting points handed to minimize, if any
         self._rows: list[tuple[int, int, float, float]] = []
         self._start = time.perf_counter()
 
@@ -328,6 +329,17 @@ class Evaluator:
         """``n`` points uniform in the box, shape ``(n, dim)``."""
         return self.lower + rng.random((n, self.dim)) * (self.upper - self.lower)
 
+    def initial(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+        """An initial population of ``n`` points ``(n, dim)``: uniform in the box, its first rows
+        replaced by the run's starting points (``minimize(x0=...)``, clipped to the box), if any.
+
+        The uniform draw is made in full either way, so a warm start changes no other random number."""
+        X = self.uniform(rng, n)
+        if self.x0 is not None:
+            k = min(len(self.x0), n)
+            X[:k] = np.clip(self.x0[:k], self.lower, self.upper)
+        return X
+
 
 @dataclass(kw_only=True)
 class Optimizer:
@@ -352,12 +364,16 @@ class Optimizer:
         budget: Budget | None = None,
         rng: np.random.Generator | int | None = None,
         callback: Callable[[Progress], bool | None] | None = None,
+        x0: Any = None,
     ) -> OptimizeResult:
         """Minimise ``problem`` within ``budget`` using randomness from ``rng`` only.
 
         ``budget``: a :class:`Budget` or ``None`` (no limit but the algorithm's own end); ``rng``: a
         ``numpy.random.Generator``, a seed (an integer >= 0 or a ``SeedSequence``) or ``None`` (fresh
-        entropy); ``callback``: called with a :class:`Progress` after every iteration, or ``None``.
+        entropy); ``callback``: called with a :class:`Progress` after every iteration, or ``None``;
+        ``x0``: starting points ``(k, dim)`` (or one point ``(dim,)``) for a warm start, or ``None``.
+        A population-based optimizer puts them in its initial population (:meth:`Evaluator.initial`);
+        one that cannot use them ignores them.
         Anything else, and a problem this optimizer cannot solve (:meth:`check_problem`), is a one-line
         :class:`ConfigError` before anything is evaluated.
         """
@@ -370,6 +386,11 @@ class Optimizer:
         check(callback is None or callable(callback), "callback", callback, "must be callable or None")
         self.check_problem(problem)
         ev = Evaluator(problem, budget or Budget(), Ranking(self.constraint_rule), callback)
+        if x0 is not None:
+            start = np.atleast_2d(np.asarray(x0, dtype=float))
+            check(start.ndim == 2 and start.shape[1] == ev.dim and bool(np.all(np.isfinite(start))), "x0",
+                  np.shape(x0), f"must be finite starting points of shape (k, {ev.dim})")
+            ev.x0 = start
         try:
             self._search(ev, rng)
             reason = "completed"

@@ -344,3 +344,28 @@ def test_register_rejects_non_optimizers():
         @dataclass(kw_only=True)
         class Impostor(metaopt.Optimizer):
             pass
+
+
+@pytest.mark.parametrize("name", ["wpa", "iwpa", "pso", "ga", "de"])
+def test_warm_start_points_join_the_initial_population(name):
+    class FirstBatch:
+        dim, lower, upper = 4, np.full(4, -5.0), np.full(4, 5.0)
+
+        def __init__(self):
+            self.first = None
+
+        def evaluate(self, X):
+            if self.first is None:
+                self.first = np.array(X, copy=True)
+            return (X**2).sum(1)
+
+    cold, warm = FirstBatch(), FirstBatch()
+    opt = metaopt.make(name)
+    a = opt.minimize(cold, metaopt.Budget(max_evaluations=300), 7)
+    start = np.array([[0.1, -0.2, 0.3, 9.0]])  # outside the box in its last coordinate: clipped
+    b = opt.minimize(warm, metaopt.Budget(max_evaluations=300), 7, x0=start)
+    assert np.array_equal(warm.first[0], [0.1, -0.2, 0.3, 5.0])
+    assert np.array_equal(warm.first[1:], cold.first[1:])  # the other initial points are the same draws
+    assert b.evaluations == a.evaluations == 300
+    with pytest.raises(metaopt.ConfigError, match="x0"):
+        opt.minimize(warm, metaopt.Budget(max_evaluations=10), 7, x0=np.zeros(3))

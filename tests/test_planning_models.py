@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from problems.uav import Aircraft, Scenario, UavOnlinePathProblem
 from problems.uav.geometry import wrap_deg
-from problems.uav.guidance import PursuitGuidance
+from problems.uav.guidance import PursuitGuidance, distance_to_path
 from problems.uav.mission import PlanningModel, evasive_manoeuvres, path_violation
 from problems.uav.models import (
     EnemyTurnRule,
@@ -435,3 +435,35 @@ def test_enemy_future_is_what_the_mission_flies():
         for i, name in enumerate(("target", "threat1", "threat2", "threat3")):
             assert future[k][i].points_m[0] == pytest.approx(flown[name][k])
             assert future[k][i].points_m[-1] == pytest.approx(flown[name][k + 1])
+
+
+@pytest.mark.parametrize("encoding", ["equal_step", "heading"])
+def test_warm_start_hands_the_previous_plan_carried_over(encoding):
+    import metaopt
+
+    seen = []
+
+    class Recording:
+        def __init__(self):
+            self.inner = metaopt.make("de", population_size=10, max_iterations=3)
+
+        def minimize(self, problem, budget, rng, callback=None, x0=None):
+            seen.append((problem, None if x0 is None else x0.copy()))
+            return self.inner.minimize(problem, budget, rng, x0=x0)
+
+    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3, warm_start=True, encoding=encoding,
+                                   horizon_m=8000.0)
+    res = mission.run(Recording(), metaopt.Budget(max_evaluations=200))
+    assert seen[0][1] is None and all(x0 is not None for _, x0 in seen[1:])
+    for k in range(1, len(seen)):
+        problem, x0 = seen[k]
+        assert x0.shape == (1, problem.dim)
+        assert np.all(x0 >= problem.lower - 1e-9) and np.all(x0 <= problem.upper + 1e-9)
+        # the carried-over plan follows the previous one from UAV0's new position on
+        before = res.plans[k - 1].flown_path_m
+        carried = problem.waypoints(x0)[0]
+        assert distance_to_path(carried[1], before) < 1.0
+    off = UavOnlinePathProblem(Scenario.paper(), max_time_s=3, encoding=encoding)
+    seen.clear()
+    off.run(Recording(), metaopt.Budget(max_evaluations=200))
+    assert all(x0 is None for _, x0 in seen)

@@ -85,7 +85,7 @@ class GA(Optimizer):
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         rank = ev.ranking
         n = self.population_size
-        X = ev.uniform(rng, n)
+        X = ev.initial(rng, n)
         f, v = ev(X)
         ev.record()
         pm = 1.0 / ev.dim if self.mutation_gene_prob is None else self.mutation_gene_prob

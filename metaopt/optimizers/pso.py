@@ -91,7 +91,7 @@ class PSO(Optimizer):
         n, span = self.swarm_size, ev.upper - ev.lower
         v_max = span * (1.0 if self.velocity_clamp is None else self.velocity_clamp)
 
-        X = ev.uniform(rng, n)
+        X = ev.initial(rng, n)
         V = rng.uniform(-1.0, 1.0, (n, ev.dim)) * v_max
         f, v = ev(X)
         P, pf, pv = X.copy(), f.copy(), v.copy()  # personal bests

@@ -115,7 +115,7 @@ class WPA(Optimizer):
         span = ev.upper - ev.lower
         d_near = span.sum() / (ev.dim * self.distance_factor)  # eq. 14
 
-        X = ev.uniform(rng, self.pack_size)
+        X = ev.initial(rng, self.pack_size)
         f, v = ev(X)
         pack = _Pack(X, f, v, rank.best(f, v))
         ev.record()
