@@ -468,26 +468,12 @@ class _Flight:
             problem = m.instance(self.pos, self.vel, self.heading[0], self.t, pm.fallback_threat_model)
         if path_violation(problem, [plan], pm.fallback_horizon_s)[0] == 0.0:
             return "plan", plan
-        if pm.fallback == "escape" and self._leaves_an_escape(problem, plan):
-            return "plan", plan
         candidates = {"plan": plan, **evasive_manoeuvres(self.pos[0], float(self.heading[0]), self.speeds[0],
                                                          m.max_turn_deg, pm.fallback_horizon_s)}
         names = list(candidates)
         viol = path_violation(problem, [candidates[k] for k in names], pm.fallback_horizon_s)
         best = names[int(np.argmin(viol))]  # argmin keeps the first of equals: the plan
         return best, candidates[best]
-
-    def _leaves_an_escape(self, problem: PlanProblem, plan: NDArray[np.float64]) -> bool:
-        """Whether one step along the plan, then one of the evasive manoeuvres, is clear over the window."""
-        m = self.mission
-        step_m = self.speeds[0] * self.dt
-        cmd = m.guidance.command(plan, self.pos[0], float(self.heading[0]), 0.0, step_m)
-        rad = math.radians(cmd.heading_deg)
-        after = self.pos[0] + step_m * np.array([math.cos(rad), math.sin(rad)])
-        escapes = evasive_manoeuvres(after, cmd.heading_deg, self.speeds[0], m.max_turn_deg,
-                                     m.planning.fallback_horizon_s - self.dt)
-        paths = [np.vstack([self.pos[0], e]) for e in escapes.values()]
-        return bool(np.any(path_violation(problem, paths, m.planning.fallback_horizon_s) == 0.0))
 
     def turn_enemies(self) -> None:
         """Enemies change course every turn interval, before flying the next step (SPEC section 2)."""

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 THREAT_MODELS = ("static", "predicted", "robust")
 TARGET_MODELS = ("current", "predicted")
 ENCODINGS = ("equal_step", "heading")
-FALLBACKS = ("none", "evasive", "escape")
+FALLBACKS = ("none", "evasive")
 
 
 @dataclass(frozen=True)
