@@ -32,13 +32,37 @@ DOC = ROOT / "docs" / "performance.md"
 BEGIN, END = "<!-- BEGIN GENERATED: bench_realtime -->", "<!-- END GENERATED: bench_realtime -->"
 
 
-def throughput(batch: int, repeats: int) -> tuple[float, float, float]:
-    """Evaluations per second of ``paper_t0``'s objective on uniform random batches, numpy and numba.
+KERNEL_CASES = [("equal_step", "static"), ("equal_step", "predicted"), ("equal_step", "robust"),
+                ("heading", "static"), ("heading", "predicted"), ("heading", "robust")]
+
+
+def preset(name: str) -> dict:
+    """The mission options of ``conf/problem/NAME.yaml`` (what ``problem=NAME`` flies)."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "problem" / f"{name}.yaml"))
+    assert isinstance(cfg, dict)
+    return {k: v for k, v in cfg.items() if k not in ("defaults", "name")}
+
+
+def plan_at_t0(encoding: str, model: str, kernel: str):
+    """The paper's plan at t = 0 under a planning model (the default horizon and target model)."""
+    options = {**preset("paper"), "encoding": encoding, "threat_model": model, "kernel": kernel}
+    mission = UavOnlinePathProblem(Scenario.paper(), **options)
+    return mission.instance(*mission.initial_state())
+
+
+def throughput(batch: int, repeats: int, encoding: str = "equal_step",
+               model: str = "static") -> tuple[float, float, float]:
+    """Evaluations per second of the plan at t = 0 on uniform random batches, numpy and numba.
 
     The two kernels are timed alternately, repeat by repeat, so that both see the same machine load;
     returns the medians of numpy's and numba's rates and the median of the per-repeat ratios.
     """
-    problems = {k: catalog.paper_t0(kernel=k) for k in ("numpy", "numba")}
+    if (encoding, model) == ("equal_step", "static"):
+        problems = {k: catalog.paper_t0(kernel=k) for k in ("numpy", "numba")}
+    else:
+        problems = {k: plan_at_t0(encoding, model, k) for k in ("numpy", "numba")}
     p = problems["numpy"]
     rng = np.random.default_rng(0)
     Y = p.lower + rng.random((batch, p.dim)) * (p.upper - p.lower)
@@ -56,8 +80,8 @@ def throughput(batch: int, repeats: int) -> tuple[float, float, float]:
     return statistics.median(rates["numpy"]), statistics.median(rates["numba"]), statistics.median(ratios)
 
 
-def mission(name: str, deadline_s: float | None = None) -> dict:
-    m = UavOnlinePathProblem(Scenario.paper())
+def mission(name: str, deadline_s: float | None = None, problem: str = "paper") -> dict:
+    m = UavOnlinePathProblem(Scenario.paper(), **preset(problem))
     budget = metaopt.Budget(max_seconds=deadline_s)
     t0 = time.perf_counter()
     r = m.run(metaopt.make(name), budget, seed=0, scenario_seed=0)
@@ -68,6 +92,7 @@ def mission(name: str, deadline_s: float | None = None) -> dict:
         "replans": r.replans, "plan_median_s": statistics.median(walls), "plan_max_s": max(walls),
         "evals_per_plan": statistics.median(p.evaluations for p in r.plans),
         "evals_per_s": sum(p.evaluations for p in r.plans) / sum(walls),
+        "replan_median_s": statistics.median(p.replan_s for p in r.plans),
         "deadline_hits": sum(p.stop_reason == "max_seconds" for p in r.plans),
         "realtime_factor": r.replans * m.control_period_s / sum(walls),
     }
@@ -119,24 +144,34 @@ def main() -> None:
          f"run on {date.today().isoformat()}, `python benchmarks/bench_realtime.py --repeats "
          f"{args.repeats}`.")
     emit()
-    emit("### Objective throughput (paper instance at t = 0, D = 9, 3 threats, one thread)")
+    emit("### Objective throughput (the paper's plan at t = 0, D = 9, 3 threats, one thread)")
     emit()
-    emit("| batch | numpy (evals/s) | numba (evals/s) | numba / numpy (median of paired repeats) |")
-    emit("|---:|---:|---:|---:|")
-    for batch in (100, 10_000):
-        a, b, ratio = throughput(batch, args.repeats)
-        emit(f"| {batch:,} | {a:,.0f} | {b:,.0f} | {ratio:.1f}x |")
+    emit("Every encoding and threat model (`problem=paper`'s horizon and target model), each kernel timed "
+         "against its numpy twin in alternating repeats.")
+    emit()
+    emit("| encoding | threat model | batch | numpy (evals/s) | numba (evals/s) | "
+         "numba / numpy (median of paired repeats) |")
+    emit("|---|---|---:|---:|---:|---:|")
+    for encoding, model in KERNEL_CASES:
+        for batch in (100, 10_000):
+            a, b, ratio = throughput(batch, args.repeats, encoding, model)
+            emit(f"| {encoding} | {model} | {batch:,} | {a:,.0f} | {b:,.0f} | {ratio:.1f}x |")
     emit()
     emit("### Paper mission under RHC (Table 1 parameters, seed 0, scenario_seed 0, in process)")
     emit()
-    emit("| optimizer | outcome | terminal time (s) | replans | evaluations per replan (median) | "
-         "wall per replan: median (s) | max (s) | faster than real time | mission wall (s) |")
-    emit("|---|---|---:|---:|---:|---:|---:|---:|---:|")
-    for name in ("wpa", "iwpa"):
-        r = mission(name)
-        emit(f"| {name} | {r['outcome']} | {r['terminal_time_s']:.1f} | {r['replans']} | "
-             f"{r['evals_per_plan']:,.0f} | {r['plan_median_s']:.3f} | {r['plan_max_s']:.3f} | "
-             f"{r['realtime_factor']:.1f}x | {r['wall_s']:.2f} |")
+    emit("`optimizer` is the optimizer's own time per replan; `whole replan` adds building the plan, the "
+         "checks and the fallback.")
+    emit()
+    emit("| problem | optimizer | outcome | terminal time (s) | replans | evaluations per replan (median) | "
+         "optimizer per replan: median (s) | max (s) | whole replan: median (s) | faster than real time | "
+         "mission wall (s) |")
+    emit("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for problem in ("paper", "paper_literal"):
+        for name in ("wpa", "iwpa"):
+            r = mission(name, problem=problem)
+            emit(f"| {problem} | {name} | {r['outcome']} | {r['terminal_time_s']:.1f} | {r['replans']} | "
+                 f"{r['evals_per_plan']:,.0f} | {r['plan_median_s']:.3f} | {r['plan_max_s']:.3f} | "
+                 f"{r['replan_median_s']:.3f} | {r['realtime_factor']:.1f}x | {r['wall_s']:.2f} |")
     emit()
     emit("### The README command, start-up included (fresh interpreter, compiled kernel cached)")
     emit()

@@ -121,6 +121,8 @@ PLANS = CsvFormat("plans.csv", (
     Column("iterations", int, "optimizer iterations spent on this plan"),
     Column("wall_s", float, "wall time of this replan (s)", write=_f6),
     Column("stop_reason", str, "why the optimizer stopped (max_evaluations, max_iterations, ...)"),
+    Column("replan_s", float, "wall time of the whole replan: building the plan, the optimizer, the checks "
+           "and the fallback (s)", required=False, write=_f6),
     Column("flown", str, "what UAV0 followed until the next replan: plan, or the evasive manoeuvre that "
            "replaced it (e.g. left_60)", required=False),
     Column("robust_feasible", bool, "1 when the plan is feasible under the robust threat model too",
@@ -181,7 +183,7 @@ def write_plans(out_dir: Path, plans: Sequence[PlanRecord]) -> Path:
     for p in plans:
         head = [p.t_s]
         tail = [p.objective, p.paper_cost, p.violation, p.feasible, p.evaluations, p.iterations, p.wall_s,
-                p.stop_reason, p.flown, p.robust_feasible] + [p.extra.get(k) for k in extra]
+                p.stop_reason, p.replan_s, p.flown, p.robust_feasible] + [p.extra.get(k) for k in extra]
         rows.extend([*head, i, x, y, *tail] for i, (x, y) in enumerate(p.waypoints_m))
     return write_table(out_dir, PLANS, rows, extra)
 
@@ -491,6 +493,8 @@ def mission_summary(result: MissionResult, scenario: Scenario, meta: Mapping[str
         "evaluations_per_plan_median": float(statistics.median(evals)) if evals else 0.0,
         "plan_seconds_median": float(statistics.median(walls)) if walls else 0.0,
         "plan_seconds_max": float(max(walls)) if walls else 0.0,
+        "replan_seconds_median": float(statistics.median(p.replan_s for p in result.plans))
+        if result.plans else 0.0,
         "infeasible_plans": sum(not p.feasible for p in result.plans),
         "deadline_hits": sum(p.stop_reason == "max_seconds" for p in result.plans),
         "first_plan": first,

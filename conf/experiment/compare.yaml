@@ -9,6 +9,9 @@
 # since PSO, GA and DE stop at their own max_iterations (20 040, 50 100 and 50 050 evaluations) and WPA
 # at k_max = 200 (about 98 000). IWPA's direction phase spends more than 20 000 evaluations in its first
 # iteration, so at this budget IWPA is cut short in iteration 1: the price of its schedule, not a bug.
+defaults:
+  - override /problem: paper_literal   # the paper's planning model exactly
+
 seed: ${scenario_seed}
 budget:
   evaluations_per_plan: 20000

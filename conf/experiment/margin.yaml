@@ -3,6 +3,9 @@
 # the paper's mission planning around threat disks enlarged by a margin (hits are still checked
 # against the true radius), over scenario seeds:
 #   python -m metaopt -m +experiment=margin hydra/launcher=parallel
+defaults:
+  - override /problem: paper_literal   # the paper's planning model exactly
+
 seed: ${scenario_seed}
 
 hydra:

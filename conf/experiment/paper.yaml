@@ -3,6 +3,9 @@
 # evaluation cap), over scenario seeds (the optimizer seed follows the scenario seed):
 #   python -m metaopt -m +experiment=paper hydra/launcher=parallel
 # then: python -m metaopt.report sweeps/paper
+defaults:
+  - override /problem: paper_literal   # the paper's planning model exactly
+
 seed: ${scenario_seed}
 
 hydra:

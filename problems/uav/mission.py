@@ -131,6 +131,7 @@ class PlanRecord:
     flown: str = "plan"
     robust_feasible: bool = False
     flown_path_m: NDArray[np.float64] | None = None
+    replan_s: float = 0.0  # the whole replan: instance, optimizer, checks and fallback (wall_s: optimizer)
     extra: dict[str, float] = field(default_factory=dict)
 
 
@@ -417,6 +418,7 @@ class _Flight:
     def replan(self, optimizer: _Optimizer, budget: Any,
                reference: Callable[[PlanProblem], dict[str, float]] | None) -> PlanRecord:
         """Build the plan for the current state, solve it, and choose what to fly."""
+        start = time.perf_counter()
         m = self.mission
         problem = m.instance(self.pos, self.vel, self.heading[0], self.t)
         rng = np.random.default_rng(self.plan_seeds.spawn(1)[0])
@@ -444,6 +446,7 @@ class _Flight:
             stop_reason=str(getattr(res, "stop_reason", "")), flown=flown, robust_feasible=robust_ok,
             flown_path_m=path, extra=dict(getattr(res, "extra", {}) or {}),
         )
+        rec.replan_s = time.perf_counter() - start
         if reference is not None:
             rec.extra.update(reference(problem))
         self.plans.append(rec)
