@@ -13,6 +13,7 @@ nav:
   - Performance: performance.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md
+  - Clairvoyant ceiling: ceiling.md
 markdown_extensions:
   - tables
   - toc:

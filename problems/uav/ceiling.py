@@ -18,7 +18,13 @@ controls in a time-expanded graph, one layer per step:
   most one state per cell; ``cell_m=None`` merges nothing (an exhaustive search of the control set);
 - a layer holding more than ``max_states`` states keeps the ``max_states`` nearest the target (a beam);
 - the search stops at the first layer with a state within UAV0's missile range of the target (minus
-  ``margin_m``) at that step, and reconstructs the headings back to the start.
+  ``margin_m``) at that step, and reconstructs the headings back to the start;
+- it runs in passes with a growing deadline (iterative deepening): a pass discards the children that
+  could not have the target in range by its deadline even flying straight at it (an admissible bound,
+  so nothing that could succeed by the deadline is lost), see :func:`search`.
+
+One layer is one call of a compiled kernel (:func:`_expand_numba`); :func:`_expand_numpy` is its
+vectorised twin, with the same results, kept as the reference. No file is read or written here.
 
 Without merging and below the beam cap the search is exhaustive over the control set, so the layer it
 stops at is the earliest success any sequence of those controls achieves. With merging it is a search, not
@@ -44,7 +50,6 @@ from problems.uav.mission import MissionResult, UavOnlinePathProblem
 
 KERNELS = ("numba", "numpy")
 STOP_REASONS = ("found", "max_time", "exhausted")
-_MAX_PIECES = 16  # pieces of an enemy's track within one step (move_reflecting bounds its walls at 16)
 
 
 class CeilingReplayError(RuntimeError):
@@ -96,8 +101,8 @@ class CeilingSettings:
         if not isinstance(self.stay_inside, (bool, np.bool_)):
             raise ValueError(f"stay_inside={self.stay_inside!r}: must be true or false")
         if isinstance(self.max_states, bool) or not isinstance(self.max_states, (int, np.integer)) \
-                or self.max_states < 1:
-            raise ValueError(f"max_states={self.max_states!r}: must be a positive integer")
+                or not 1 <= self.max_states < 2 ** 31:
+            raise ValueError(f"max_states={self.max_states!r}: must be an integer in [1, 2**31)")
         if self.kernel not in KERNELS:
             raise ValueError(f"kernel={self.kernel!r}: allowed values are {', '.join(KERNELS)}")
 
@@ -218,9 +223,11 @@ class CeilingResult:
 
 
 def _threat_pieces(future: list[list[Any]], n_threats: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """``(steps, threats, _MAX_PIECES, 6)`` pieces ``(t0, t1, qx, qy, vx, vy)`` and their counts."""
+    """``(steps, threats, most pieces, 6)`` pieces ``(t0, t1, qx, qy, vx, vy)`` and ``(steps, threats)``
+    their counts, from :meth:`UavOnlinePathProblem.enemy_future` (target first, then the threats)."""
     steps = len(future)
-    pieces = np.zeros((steps, n_threats, _MAX_PIECES, 6))
+    most = max((len(track.times_s) - 1 for tracks in future for track in tracks[1:]), default=1)
+    pieces = np.zeros((steps, n_threats, max(most, 1), 6))
     counts = np.zeros((steps, n_threats), dtype=np.int64)
     for s, tracks in enumerate(future):
         for j, track in enumerate(tracks[1:]):
@@ -501,8 +508,8 @@ class _Pass:
     success: tuple[int, int] | None = None  # (layer, candidate index in the layer before)
     stop: str = "max_time"
     next_deadline: int = 2 ** 62  # the smallest deadline at which a child discarded as late is not
-    parents: list[NDArray[np.int64]] = field(default_factory=list)
-    controls: list[NDArray[np.int64]] = field(default_factory=list)
+    parents: list[NDArray[np.int32]] = field(default_factory=list)
+    controls: list[NDArray[np.integer]] = field(default_factory=list)
     states: list[int] = field(default_factory=lambda: [1])
     candidates: list[int] = field(default_factory=list)
     counters: dict[str, int] = field(default_factory=lambda: dict.fromkeys(
@@ -536,8 +543,9 @@ def _run_pass(deadline: int, expand: Any, start: tuple[NDArray[np.float64], ...]
             p.counters["truncated"] += len(idx) - len(keep)
             p.counters["truncated_layers"] += 1
             idx, vals = idx[keep], vals[keep]
-        p.parents.append(idx // nc)
-        p.controls.append(idx % nc)
+        # kept for every layer until the path is reconstructed: as small as they can be
+        p.parents.append((idx // nc).astype(np.int32))
+        p.controls.append((idx % nc).astype(np.int16 if nc < 2 ** 15 else np.int32))
         x, y, h, p.last_prio = (np.ascontiguousarray(vals[:, k]) for k in range(4))
         p.states.append(len(x))
     return p
