@@ -140,13 +140,15 @@ CONVERGENCE = CsvFormat("convergence.csv", (
 ))
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary name and rename it into place, so a reader never sees half a file."""
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
 
 
-def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
+def write_csv_atomic(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
+    """A CSV file (header, then rows of cells) written as :func:`write_text_atomic` writes text."""
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
@@ -162,7 +164,7 @@ def write_table(out_dir: Path, fmt: CsvFormat, rows: Iterable[Sequence[Any]],
     A value of ``None`` is written as an empty cell (an optional value that is absent)."""
     writers = [c.write for c in fmt.columns] + [extra_write] * len(extra)
     path = out_dir / fmt.file_name
-    _write_csv(path, fmt.names + list(extra),
+    write_csv_atomic(path, fmt.names + list(extra),
                ([("" if v is None else w(v)) for w, v in zip(writers, row, strict=True)] for row in rows))
     return path
 
@@ -440,7 +442,7 @@ def _finite(x: float) -> float | None:
 def write_result(out_dir: Path, summary: Mapping[str, Any]) -> Path:
     """result.json; written last by a run, so that its presence means the run is complete."""
     path = out_dir / RESULT
-    _atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(path, json.dumps(summary, indent=2) + "\n")
     return path
 
 
