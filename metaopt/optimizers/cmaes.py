@@ -1,0 +1,177 @@
+"""CMA-ES (Hansen and Ostermeier, 2001) run by pycma (``cma``) through its ask-and-tell interface.
+
+Nothing of the algorithm is written here: ``cma.CMAEvolutionStrategy`` samples, adapts the step size and
+the covariance and decides when it has converged. This module connects it to the :class:`Evaluator`.
+
+One generation: ``es.ask()`` gives ``popsize`` points (already inside the box, see below), they are
+evaluated as one batch, ``es.tell(points, fitness)`` updates the distribution, then
+``ev.end_iteration()``. The run ends at the budget (the Evaluator truncates the last generation and stops;
+that generation is never told), at ``max_iterations`` generations (pycma's ``maxiter``), or when pycma's
+own termination criteria fire (``stop_reason='completed'``; :attr:`CMAES.last_stop` says which).
+
+**Constraints.** pycma's update uses only the order of the fitness values of a generation (weighted
+recombination, CSA and the covariance updates rank the points), so pycma is told, for each point, its
+rank within its generation under the run's :class:`~metaopt.constraints.Ranking` (0 for the best; equal
+candidates share the rank of the first of them, so ties stay ties). The order pycma sees is therefore
+the shared rule's order exactly, for Deb's rules and for ``death`` alike; on an unconstrained problem
+without ties it is the order of the objective, and the search is pycma's on raw objective values, bit for
+bit, given the same random stream (tested). What ranks change is every pycma feature that reads the
+values themselves or compares them across generations:
+
+- termination on objective values: ``tolfun``, ``tolfunhist``, ``tolfunrel`` and ``tolstagnation`` read
+  the spread and history of the values; on ranks the best is 0 in every generation, so ``tolfunhist``
+  would end every run after 10 + 30 D / popsize generations. All four are switched off (``ftarget``
+  stays off, pycma's default). pycma's criteria on the distribution remain: ``tolx``, ``tolupsigma``,
+  ``tolfacupx``, ``tolconditioncov``, ``noeffectaxis``, ``noeffectcoord``, ``tolxstagnation``, and
+  ``tolflatfitness``: the best rank equal to the 75th-percentile rank means the same ties as on raw
+  values, so it fires where pycma's would (two flat generations: on a plateau, or under ``death`` when
+  a whole generation is infeasible). So where pycma alone would stop on a flat objective change (about
+  1e-11), this one goes on until the step size is below ``tolx`` or the budget is spent;
+- ``es.best`` and ``es.result`` hold ranks and are not used (the Evaluator keeps the best point);
+- not exposed, because they compare values across generations: elitism (``CMA_elitist``), the
+  median-success step-size rule, and ``BoundPenalty`` (its penalty weights scale with the values).
+  Two-point step-size adaptation would be fine (it compares two points of one generation) but is not
+  exposed either; pycma's default CSA uses no values.
+
+**Box.** pycma's ``BoundTransform`` (its default boundary handler): the search runs in an unbounded space
+that a piecewise linear-quadratic map folds onto [lower, upper], so every point pycma returns is inside;
+the points are clipped again only against rounding. The initial step size is ``sigma0`` times the box
+width in each coordinate (pycma's ``CMA_stds``), and the initial mean is a uniform random point of the
+box (``x0=uniform``, pycma's advice) or its centre.
+
+**Seed.** pycma draws its normal variates from ``randn``, which is set to the run's Generator, and
+``seed=nan`` stops it from seeding (or reading) numpy's global generator; the initial mean comes from the
+same Generator. pycma writes no files and prints nothing (``verbose=-9``), and does not read the
+``cma_signals.in`` file it otherwise looks for in the working directory every generation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from metaopt.constraints import Ranking
+from metaopt.core import ConfigError, Evaluator, Optimizer, check, is_int, is_real
+from metaopt.registry import register
+
+X0_RULES = ("uniform", "center")
+
+# pycma's termination criteria on objective values, meaningless on ranks (see the module docstring).
+_OFF_ON_RANKS = {"tolfun": 0.0, "tolfunhist": 0.0, "tolfunrel": 0.0, "tolstagnation": 0}
+
+
+def generation_ranks(ranking: Ranking, objective: NDArray[np.float64],
+                     violation: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rank of each candidate of one generation under ``ranking``, shape ``(N,)``: 0 for the best, and
+    equal candidates share the rank of the first of them (competition ranking, 0, 1, 1, 3)."""
+    k1, k2 = ranking.keys(objective, violation)
+    order = np.lexsort((k2, k1))
+    s1, s2 = k1[order], k2[order]
+    starts = np.r_[True, (s1[1:] != s1[:-1]) | (s2[1:] != s2[:-1])]
+    first = np.maximum.accumulate(np.where(starts, np.arange(order.size), 0))
+    ranks = np.empty(order.size)
+    ranks[order] = first
+    return ranks
+
+
+@register("cmaes")
+@dataclass(kw_only=True)
+class CMAES(Optimizer):
+    """CMA-ES through pycma's ask-and-tell interface (see the module docstring).
+
+    Parameters
+    ----------
+    population_size : lambda, points per generation; ``None`` for pycma's default 4 + floor(3 ln D).
+    sigma0 : the initial step size as a fraction of the box width in each coordinate (pycma's advice:
+        about a quarter of the domain).
+    x0 : the initial mean: ``uniform`` (a random point of the box) or ``center``.
+    max_iterations : generations (pycma's ``maxiter``); ``None`` for pycma's default
+        100 + 150 (D + 3)^2 / sqrt(popsize).
+    active : pycma's active covariance update (``CMA_active``, on by default in pycma).
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5), applied as ranks.
+    """
+
+    population_size: int | None = None
+    sigma0: float = 0.25
+    x0: str = "uniform"
+    max_iterations: int | None = None
+    active: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check(self.population_size is None or (is_int(self.population_size) and self.population_size >= 2),
+              "population_size", self.population_size, "must be an integer >= 2 or null")
+        check(is_real(self.sigma0) and 0 < self.sigma0 <= 1, "sigma0", self.sigma0,
+              "must be a number in (0, 1] (a fraction of the box width)")
+        check(self.x0 in X0_RULES, "x0", self.x0, f"allowed values are {', '.join(X0_RULES)}")
+        check(self.max_iterations is None or (is_int(self.max_iterations) and self.max_iterations >= 1),
+              "max_iterations", self.max_iterations, "must be an integer >= 1 or null")
+        check(isinstance(self.active, (bool, np.bool_)), "active", self.active, "must be true or false")
+        import cma  # noqa: F401  (here, not at the top: it takes about a second, and not inside a timed run)
+
+        self._last_stop: dict[str, Any] = {}
+        self._last_extra: dict[str, float] = {}
+
+    def check_problem(self, problem: Any) -> None:
+        width = np.asarray(problem.upper, dtype=float) - np.asarray(problem.lower, dtype=float)
+        if np.any(width <= 0):
+            raise ConfigError("cmaes needs a box of positive width in every coordinate")
+
+    def pycma_options(self, ev: Evaluator, rng: np.random.Generator) -> dict[str, Any]:
+        """The options this run gives ``cma.CMAEvolutionStrategy`` (the random stream is ``rng``)."""
+
+        def randn(*shape: int) -> NDArray[np.float64]:  # pycma calls randn(lam, N) and randn(N)
+            return rng.standard_normal(shape)
+
+        opts: dict[str, Any] = {
+            "bounds": [ev.lower.tolist(), ev.upper.tolist()],
+            "BoundaryHandler": "BoundTransform",
+            "CMA_stds": (ev.upper - ev.lower).tolist(),
+            "CMA_active": bool(self.active),
+            "randn": randn,
+            "seed": math.nan,
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+            "signals_filename": "",
+            **_OFF_ON_RANKS,
+        }
+        if self.population_size is not None:
+            opts["popsize"] = int(self.population_size)
+        if self.max_iterations is not None:
+            opts["maxiter"] = int(self.max_iterations)
+        return opts
+
+    def initial_mean(self, ev: Evaluator, rng: np.random.Generator) -> NDArray[np.float64]:
+        if self.x0 == "center":
+            return (ev.lower + ev.upper) / 2.0
+        return ev.uniform(rng, 1)[0]
+
+    def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
+        import cma
+
+        self.check_problem(ev)
+        self._last_stop, self._last_extra = {}, {}
+        x0 = self.initial_mean(ev, rng)
+        es = cma.CMAEvolutionStrategy(x0, float(self.sigma0), self.pycma_options(ev, rng))
+        try:
+            while not es.stop():
+                asked = es.ask()
+                f, v = ev(ev.clip(np.array(asked, dtype=float)))
+                es.tell(asked, generation_ranks(ev.ranking, f, v).tolist())
+                ev.end_iteration()
+            self._last_stop = dict(es.stop())
+        finally:
+            self._last_extra = {"sigma": float(es.sigma), "pycma_iterations": float(es.countiter)}
+
+    @property
+    def last_stop(self) -> dict[str, Any]:
+        """pycma's termination criteria that ended the last run (empty if the budget ended it)."""
+        return self._last_stop
+
+    def _extra(self) -> dict[str, float]:
+        return dict(self._last_extra)
