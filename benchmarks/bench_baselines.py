@@ -1,6 +1,8 @@
-"""Our DE, PSO and GA side by side with scipy, pyswarms and pymoo at equal evaluation budgets.
+"""Our DE, PSO and GA side by side with scipy, pyswarms and pymoo, and our cmaes and nevergrad wrappers
+side by side with pycma and nevergrad used directly, at equal evaluation budgets.
 
-    python benchmarks/bench_baselines.py                 # the table in docs/baselines.md
+    python benchmarks/bench_baselines.py                 # both tables in docs/baselines.md
+    python benchmarks/bench_baselines.py --only wrappers # only cmaes / nevergrad against their libraries
     python benchmarks/bench_baselines.py --seeds 5 --no-write
 
 Needs the benchmark-only extra: ``pip install -e ".[bench]"``.
@@ -11,8 +13,10 @@ ranking: that best is the run's result, whatever the optimizer reports, so a pee
 budget by part of a generation gains nothing (with the budgets below none does: the counts are checked).
 Peers are configured to the same algorithm as ours (population size, operators and their parameters,
 bounds handling); docs/baselines.md says how. Seed s runs instance s of each shifted and rotated function,
-and every optimizer faces the same instances. Progress goes to stderr, the markdown table to stdout and,
-unless ``--no-write``, into the generated section of docs/baselines.md.
+and every optimizer faces the same instances. Progress goes to stderr, the markdown tables to stdout and,
+unless ``--no-write``, into the generated sections of docs/baselines.md: one per part of the comparison
+(``--only peers`` or ``--only wrappers``), so that a run of one part leaves the other's section as its
+own last run wrote it.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import platform
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +49,8 @@ from problems.functions import FUNCTIONS, BenchmarkFunction
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "baselines.md"
 BEGIN, END = "<!-- BEGIN GENERATED: benchmarks/bench_baselines.py -->", "<!-- END GENERATED -->"
+BEGIN_WRAPPERS = "<!-- BEGIN GENERATED: benchmarks/bench_baselines.py, part wrappers -->"
+PARTS = ("peers", "wrappers")
 SOLVED = 1e-8  # errors below this count as 0 in the significance test (the CEC convention)
 FEASIBLE_BOUND = 1e6  # every feasible paper_t0 objective is below this (turns + lengths + threat terms)
 
@@ -51,6 +58,12 @@ FEASIBLE_BOUND = 1e6  # every feasible paper_t0 objective is below this (turns +
 DE_POP, DE_F, DE_CR = 50, 0.5, 0.9
 PSO_SWARM, PSO_W, PSO_C, PSO_CLAMP = 40, 0.729, 1.49445, 0.5
 GA_POP, SBX_PROB, SBX_ETA, SBX_GENE, PM_ETA = 100, 0.9, 15.0, 0.5, 20.0
+# CMA-ES: pycma's default population at D = 10 (4 + floor(3 ln 10)), written out for both sides.
+CMA_POP, CMA_SIGMA0 = 10, 0.25
+# pycma's termination criteria on objective values, off on both sides of the like-for-like row
+# (ours cannot use them: it tells pycma ranks; metaopt/optimizers/cmaes.py)
+CMA_STOPS_OFF = {"tolfun": 0.0, "tolfunhist": 0.0, "tolfunrel": 0.0, "tolstagnation": 0}
+NG_RUNS = [("NGOpt", 10), ("OnePlusOne", 1)]  # nevergrad method and num_workers, the same on both sides
 
 
 def _quiet_pyswarms() -> None:
@@ -64,6 +77,8 @@ def _quiet_pyswarms() -> None:
 
 
 _quiet_pyswarms()
+import cma  # noqa: E402
+import nevergrad as ng  # noqa: E402
 import pymoo  # noqa: E402
 import pyswarms  # noqa: E402
 from pymoo.algorithms.soo.nonconvex.ga import GA as PymooGA  # noqa: E402
@@ -226,6 +241,93 @@ def pymoo_ga(c: Counted, budget: int, seed: int) -> None:
     pymoo_minimize(_PymooProblem(c), algorithm, ("n_evals", budget), seed=seed, verbose=False)
 
 
+def ours_cmaes(c: Counted, budget: int, seed: int) -> bool:
+    opt = metaopt.make("cmaes", population_size=CMA_POP, sigma0=CMA_SIGMA0)
+    res = opt.minimize(_Objective(c), Budget(max_evaluations=budget), np.random.default_rng(seed))
+    assert res.evaluations == c.count <= budget and res.objective == c.best_f and res.violation == c.best_v
+    return True  # pycma's own criteria (tolx, ...) may end it before the budget
+
+
+def _pycma_start(c: Counted, seed: int) -> tuple[np.ndarray, dict[str, Any]]:
+    """x0 uniform in the box and the options of ours, written out: popsize, sigma0 times the box width
+    per coordinate, BoundTransform on the box; normal variates from a Generator of this run's own."""
+    rng = np.random.default_rng([seed, 11])
+    x0 = c.lower + rng.random(c.dim) * (c.upper - c.lower)
+    opts = {"popsize": CMA_POP, "bounds": [list(c.lower), list(c.upper)], "BoundaryHandler": "BoundTransform",
+            "CMA_stds": list(c.upper - c.lower), "randn": lambda *shape: rng.standard_normal(shape),
+            "seed": math.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "signals_filename": ""}
+    return x0, opts
+
+
+def pycma_ask_tell(c: Counted, budget: int, seed: int) -> bool:
+    """pycma's ask-and-tell loop on the objective (paper_t0: the lexicographic cost), until the budget is
+    spent or pycma stops; the same termination options as ours."""
+    x0, opts = _pycma_start(c, seed)
+    es = cma.CMAEvolutionStrategy(x0, CMA_SIGMA0, {**opts, **CMA_STOPS_OFF})
+    constrained = _constrained(c)
+    while c.count < budget and not es.stop():
+        X = es.ask()
+        f, v = c.evaluate(np.array(X))
+        es.tell(X, (lexicographic(f, v) if constrained else f).tolist())
+    return True
+
+
+def pycma_fmin2(c: Counted, budget: int, seed: int) -> bool:
+    """``cma.fmin2`` with ``maxfevals`` = the budget and pycma's default termination (on objective values
+    too), no restarts; the population evaluated as one batch (``parallel_objective``)."""
+    x0, opts = _pycma_start(c, seed)
+    constrained = _constrained(c)
+
+    def cost(X: list[np.ndarray]) -> list[float]:
+        f, v = c.evaluate(np.array(X))
+        return (lexicographic(f, v) if constrained else f).tolist()
+
+    cma.fmin2(None, x0, CMA_SIGMA0, {**opts, "maxfevals": budget}, parallel_objective=cost)
+    return True
+
+
+def ours_nevergrad(method: str, workers: int) -> Callable[[Counted, int, int], bool]:
+    def run(c: Counted, budget: int, seed: int) -> bool:
+        opt = metaopt.make("nevergrad", method=method, num_workers=workers)
+        res = opt.minimize(_Objective(c), Budget(max_evaluations=budget), np.random.default_rng(seed))
+        assert res.evaluations == c.count == budget and res.objective == c.best_f
+        return False
+
+    run.__qualname__ = f"ours_nevergrad_{method}"
+    return run
+
+
+def nevergrad_minimize(method: str, workers: int,
+                       native: bool = False) -> Callable[[Counted, int, int], bool]:
+    """``optimizer.minimize`` of nevergrad's ``method`` on ``ng.p.Array(init=centre).set_bounds(box)``
+    (bouncing, nevergrad's default and ours) with our budget and num_workers; one point per call, as
+    nevergrad's minimize evaluates. nevergrad also draws from numpy's global generator: it is seeded per
+    run, like its parametrization's random state. paper_t0: the lexicographic cost, or with ``native``
+    nevergrad's own ``constraint_violation`` (its penalty, not the feasibility rules)."""
+
+    def run(c: Counted, budget: int, seed: int) -> bool:
+        np.random.seed([seed, 13])  # noqa: NPY002  (nevergrad's draws from numpy's global generator)
+        param = ng.p.Array(init=(c.lower + c.upper) / 2.0).set_bounds(c.lower, c.upper)
+        param.random_state = np.random.RandomState([seed, 17])
+        opt = ng.optimizers.registry[method](parametrization=param, budget=budget, num_workers=workers)
+        constrained = _constrained(c)
+        violation: dict[bytes, float] = {}
+
+        def loss(x: np.ndarray) -> float:
+            f, v = c.evaluate(x[None, :])
+            violation[np.asarray(x).tobytes()] = float(v[0])
+            return float(lexicographic(f, v)[0] if constrained and not native else f[0])
+
+        if constrained and native:
+            opt.minimize(loss, constraint_violation=[lambda x: violation[np.asarray(x).tobytes()]])
+        else:
+            opt.minimize(loss)
+        return False
+
+    run.__qualname__ = f"nevergrad_minimize_{method}_{native}"
+    return run
+
+
 def lexicographic(f: np.ndarray, v: np.ndarray) -> np.ndarray:
     """One number per point ordered as the feasibility rules order (f, v): f where feasible,
     FEASIBLE_BOUND + v elsewhere (for the constrained paper_t0 only)."""
@@ -240,9 +342,9 @@ def _constrained(c: Counted) -> bool:
 @dataclass
 class Pair:
     ours: str
-    ours_run: Callable[[Counted, int, int], None]
+    ours_run: Callable[[Counted, int, int], bool | None]  # True: it may end before the budget
     peer: str
-    peer_run: Callable[[Counted, int, int], None]
+    peer_run: Callable[[Counted, int, int], bool | None]
     constrained_only: bool = False  # a variant that differs from another row on paper_t0 only
 
 
@@ -263,6 +365,20 @@ PAIRS: list[Pair] = [
                     crossover_gene_prob=SBX_GENE, mutation_eta=PM_ETA, survival="plus"),
          "pymoo GA", pymoo_ga),
 ]
+
+
+WRAPPER_PAIRS: list[Pair] = [
+    Pair("cmaes", ours_cmaes, "pycma ask/tell, same options", pycma_ask_tell),
+    Pair("cmaes", ours_cmaes, "pycma fmin2, its default stops", pycma_fmin2),
+]
+for _method, _workers in NG_RUNS:
+    _ours = ours_nevergrad(_method, _workers)
+    _name = f"nevergrad {_method}, {_workers} worker{'s' if _workers > 1 else ''}"
+    WRAPPER_PAIRS.append(Pair(_name, _ours, f"nevergrad {_method} minimize",
+                              nevergrad_minimize(_method, _workers)))
+    WRAPPER_PAIRS.append(Pair(_name, _ours,
+                              f"nevergrad {_method} minimize, its constraint_violation",
+                              nevergrad_minimize(_method, _workers, native=True), constrained_only=True))
 
 
 def problems(dim: int, names: list[str]) -> dict[str, Callable[[int], Any]]:
@@ -303,9 +419,9 @@ def run_all(dim: int, names: list[str], seeds: int, budget: int, all_pairs: list
             for key, run in unique.items():  # interleaved, so that load drift hits everyone alike
                 c = Counted(problem, budget)
                 t0 = time.perf_counter()
-                run(c, budget, seed)
+                may_stop_early = run(c, budget, seed)
                 wall = time.perf_counter() - t0
-                if c.count < budget and not _converged_early(run, c):
+                if c.count < budget and not (may_stop_early or _converged_early(run, c)):
                     raise AssertionError(f"{pname}: a run used {c.count} of {budget} evaluations")
                 results[key][0].append(c.error)
                 results[key][1].append(wall)
@@ -340,7 +456,7 @@ def _fmt(x: float) -> str:
 
 def _cell(a: np.ndarray) -> str:
     with np.errstate(invalid="ignore"):  # inf - inf between two infeasible runs: the value is inf
-        q1, med, q3 = np.nan_to_num(np.percentile(a, [25, 50, 75]), nan=np.inf)
+        q1, med, q3 = np.nan_to_num(np.percentile(a, [25, 50, 75]), nan=np.inf, posinf=np.inf)
     text = f"{_fmt(med)} [{_fmt(q1)}, {_fmt(q3)}]"
     infeasible = int(np.sum(~np.isfinite(a)))
     return text + (f", {infeasible} infeasible" if infeasible else "")
@@ -399,28 +515,35 @@ def wall_summary(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
-def machine() -> str:
+def machine(libraries: str) -> str:
     versions = (f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-                f"pyswarms {pyswarms.__version__}, pymoo {pymoo.__version__}")
+                f"{libraries}")
     return f"{platform.platform()}, {platform.processor() or platform.machine()}, " \
            f"{os.cpu_count()} CPUs; {versions}"
 
 
+def _legend() -> str:
+    return ("Values are errors f(x_best) - f* for the functions and the objective (the paper's cost, all "
+            "constraints met) for paper_t0; *infeasible* counts runs whose best point broke a constraint "
+            f"(their value is inf). p: two-sided Mann-Whitney U on the runs, errors below {SOLVED:g} "
+            "counted as 0; verdict at the 5 % level. Wall: ratio of the median run times.")
+
+
+def _command(argv: list[str]) -> str:
+    return "python benchmarks/bench_baselines.py" + ("" if not argv else " " + " ".join(argv))
+
+
 def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: float) -> str:
-    cmd = "python benchmarks/bench_baselines.py" + ("" if not argv else " " + " ".join(argv))
     return "\n".join([
         BEGIN,
         "",
-        f"Command: `{cmd}`  ",
+        f"Command: `{_command(argv)}`  ",
         f"Date: {datetime.date.today().isoformat()}; total time {elapsed:.0f} s  ",
-        f"Machine: {machine()}  ",
+        f"Machine: {machine(f'pyswarms {pyswarms.__version__}, pymoo {pymoo.__version__}')}  ",
         f"Budget: {args.evaluations} evaluations per run; D = {args.dim} for the functions (paper_t0: "
         f"D = 9); {args.seeds} seeds per cell (seed s also draws instance s of each function).",
         "",
-        "Values are errors f(x_best) - f* for the functions and the objective (the paper's cost, all "
-        "constraints met) for paper_t0; *infeasible* counts runs whose best point broke a constraint "
-        f"(their value is inf). p: two-sided Mann-Whitney U on the runs, errors below {SOLVED:g} "
-        "counted as 0; verdict at the 5 % level. Wall: ratio of the median run times.",
+        _legend(),
         "",
         table(rows),
         "",
@@ -432,11 +555,53 @@ def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: 
     ])
 
 
-def write_doc(section: str) -> None:
-    text = DOC.read_text() if DOC.exists() else "# Baselines\n\n" + BEGIN + "\n" + END + "\n"
-    if BEGIN not in text or END not in text:
-        text = text.rstrip("\n") + "\n\n" + BEGIN + "\n" + END + "\n"
-    head, rest = text.split(BEGIN, 1)
+def ngopt_choice(dim: int, budget: int, workers: int) -> str:
+    """What NGOpt runs for a box of this dimension, this budget and these workers (its choice depends on
+    nothing else here), for the record."""
+    param = ng.p.Array(init=np.zeros(dim)).set_bounds(-np.ones(dim), np.ones(dim))
+    param.random_state = np.random.RandomState(0)
+    opt = ng.optimizers.registry["NGOpt"](parametrization=param, budget=budget, num_workers=workers)
+    opt.ask()
+    return str(opt._info().get("sub-optim", "?"))
+
+
+def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], args: argparse.Namespace,
+                    elapsed: float) -> str:
+    rows = cma_rows + ng_rows
+    choices = "; ".join(f"D = {d}: {ngopt_choice(d, args.ng_evaluations, w)}"
+                        for _, w in NG_RUNS[:1] for d in sorted({args.dim, 9}))
+    libraries = f"cma {cma.__version__}, nevergrad {ng.__version__}"
+    return "\n".join([
+        BEGIN_WRAPPERS,
+        "",
+        f"Command: `{_command(argv)}`  ",
+        f"Date: {datetime.date.today().isoformat()}; total time {elapsed:.0f} s  ",
+        f"Machine: {machine(libraries)}  ",
+        f"Budget: {args.evaluations} evaluations per run for cmaes, {args.ng_evaluations} for nevergrad; "
+        f"D = {args.dim} for the functions (paper_t0: D = 9); {args.wrapper_seeds} seeds per cell (seed s "
+        f"also draws instance s of each function). NGOpt with {NG_RUNS[0][1]} workers at "
+        f"{args.ng_evaluations} evaluations runs {choices}.",
+        "",
+        _legend(),
+        "",
+        table(rows),
+        "",
+        wall_summary(rows),
+        "",
+        count_summary(cma_rows, args.evaluations),
+        "",
+        count_summary(ng_rows, args.ng_evaluations),
+        "",
+        END,
+    ])
+
+
+def write_doc(section: str, begin: str = BEGIN) -> None:
+    """Replace the generated block that starts with ``begin`` (appended at the end if there is none)."""
+    text = DOC.read_text() if DOC.exists() else "# Baselines\n"
+    if begin not in text:
+        text = text.rstrip("\n") + "\n\n" + begin + "\n" + END + "\n"
+    head, rest = text.split(begin, 1)
     _, tail = rest.split(END, 1)
     DOC.write_text(head + section + tail)
 
@@ -444,22 +609,46 @@ def write_doc(section: str) -> None:
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=25)
-    ap.add_argument("--evaluations", type=int, default=20_000)
+    ap.add_argument("--only", default=",".join(PARTS),
+                    help="comma-separated parts: peers (our PSO, GA, DE against pyswarms, pymoo, scipy) "
+                         "and/or wrappers (cmaes, nevergrad against pycma and nevergrad used directly)")
+    ap.add_argument("--seeds", type=int, default=25, help="seeds per cell of the peers part")
+    ap.add_argument("--wrapper-seeds", type=int, default=8, help="seeds per cell of the wrappers part")
+    ap.add_argument("--evaluations", type=int, default=20_000, help="per run (peers, and cmaes)")
+    ap.add_argument("--ng-evaluations", type=int, default=2_000, help="per run of the nevergrad pairs")
     ap.add_argument("--dim", type=int, default=10)
     ap.add_argument("--problems", default=",".join([*FUNCTIONS, "paper_t0"]),
                     help="comma-separated: function names and/or paper_t0")
-    ap.add_argument("--optimizers", default="de,pso,ga", help="comma-separated subset of de,pso,ga")
+    ap.add_argument("--optimizers", default="de,pso,ga,cmaes,nevergrad",
+                    help="comma-separated subset of de,pso,ga (peers) and cmaes,nevergrad (wrappers)")
     ap.add_argument("--no-write", action="store_true", help="print only, leave docs/baselines.md alone")
     args = ap.parse_args(argv)
-    t0 = time.perf_counter()
+    parts = args.only.split(",")
+    if not set(parts) <= set(PARTS):
+        ap.error(f"--only={args.only!r}: allowed parts are {', '.join(PARTS)}")
     chosen = set(args.optimizers.split(","))
-    pairs = [p for p in PAIRS if p.ours.split()[0].strip(",") in chosen]
-    rows = run_all(args.dim, args.problems.split(","), args.seeds, args.evaluations, pairs)
-    section = report(rows, argv, args, time.perf_counter() - t0)
-    print(section)
+    names = args.problems.split(",")
+    sections: list[tuple[str, str]] = []
+    if "peers" in parts:
+        t0 = time.perf_counter()
+        pairs = [p for p in PAIRS if p.ours.split()[0].strip(",") in chosen]
+        rows = run_all(args.dim, names, args.seeds, args.evaluations, pairs)
+        sections.append((BEGIN, report(rows, argv, args, time.perf_counter() - t0)))
+    if "wrappers" in parts:
+        t0 = time.perf_counter()
+        cma_pairs = [p for p in WRAPPER_PAIRS if p.ours == "cmaes" and "cmaes" in chosen]
+        ng_pairs = [p for p in WRAPPER_PAIRS if p.ours.startswith("nevergrad") and "nevergrad" in chosen]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # nevergrad's advice on settings, alike on both sides
+            cma_rows = run_all(args.dim, names, args.wrapper_seeds, args.evaluations, cma_pairs)
+            ng_rows = run_all(args.dim, names, args.wrapper_seeds, args.ng_evaluations, ng_pairs)
+        sections.append((BEGIN_WRAPPERS,
+                         report_wrappers(cma_rows, ng_rows, argv, args, time.perf_counter() - t0)))
+    for begin, section in sections:
+        print(section)
+        if not args.no_write:
+            write_doc(section, begin)
     if not args.no_write:
-        write_doc(section)
         print(f"written into {DOC}", file=sys.stderr)
 
 
