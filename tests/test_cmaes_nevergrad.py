@@ -26,8 +26,9 @@ from metaopt.optimizers.nevergrad_opt import DEATH_LOSS, _LossEncoding
 from problems.functions import BenchmarkFunction
 
 ROOT = Path(__file__).resolve().parents[1]
-# Small settings that keep each run under a second. NGOpt at D = 3, a budget of 300 and 4 workers picks
-# nevergrad's MetaModel, whose randomness all comes from the parametrization's random state.
+# Small settings that keep each run under a few seconds. NGOpt at D = 3, a budget of 300 and 4 workers picks
+# nevergrad's MetaModel, whose randomness all comes from the parametrization's random state, and which
+# crashes under numpy >= 2.4 without the backported fix in metaopt/optimizers/nevergrad_opt.py.
 RUNS = {
     "cmaes": {"population_size": 7},
     "nevergrad-DE": {"method": "DE", "num_workers": 6},
@@ -345,6 +346,21 @@ def test_bad_values(name, params, needle):
     with pytest.raises(ConfigError) as e:
         metaopt.make(name, **params)
     assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+def test_metamodel_fix_only_where_needed():
+    import nevergrad
+    from nevergrad.optimization import metamodel
+
+    from metaopt.optimizers.nevergrad_opt import _float_of_one_element, nevergrad_registry
+
+    nevergrad_registry()
+    assert _float_of_one_element(np.array([2.5])) == 2.5 and _float_of_one_element(3) == 3.0
+    with pytest.raises(ValueError):
+        _float_of_one_element(np.array([1.0, 2.0]))  # still no silent pick from a longer array
+    patched = getattr(metamodel, "float", float) is _float_of_one_element
+    old = nevergrad.__version__ == "1.0.12" and tuple(map(int, np.__version__.split(".")[:2])) >= (2, 4)
+    assert patched == old
 
 
 def test_bad_method_name_says_how_to_list_the_valid_ones():
