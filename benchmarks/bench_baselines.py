@@ -409,7 +409,7 @@ class Row:
 def run_all(dim: int, names: list[str], seeds: int, budget: int, all_pairs: list[Pair]) -> list[Row]:
     t_start = time.perf_counter()
     rows: list[Row] = []
-    for pname, make in problems(dim, names).items():
+    for pname, make in problems(dim, names).items() if all_pairs else ():
         pairs = [p for p in all_pairs if pname == "paper_t0" or not p.constrained_only]
         unique = {id(p.ours_run): p.ours_run for p in pairs} | {id(p.peer_run): p.peer_run for p in pairs}
         results: dict[int, tuple[list[float], list[float], list[int]]] = {k: ([], [], []) for k in unique}
@@ -569,7 +569,9 @@ def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], ar
                     elapsed: float) -> str:
     rows = cma_rows + ng_rows
     choices = "; ".join(f"D = {d}: {ngopt_choice(d, args.ng_evaluations, w)}"
-                        for _, w in NG_RUNS[:1] for d in sorted({args.dim, 9}))
+                        for _, w in NG_RUNS[:1] for d in sorted({args.dim, 9})) if ng_rows else ""
+    ngopt = (f" NGOpt with {NG_RUNS[0][1]} workers at {args.ng_evaluations} evaluations runs {choices}."
+             if ng_rows else "")
     libraries = f"cma {cma.__version__}, nevergrad {ng.__version__}"
     return "\n".join([
         BEGIN_WRAPPERS,
@@ -579,8 +581,7 @@ def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], ar
         f"Machine: {machine(libraries)}  ",
         f"Budget: {args.evaluations} evaluations per run for cmaes, {args.ng_evaluations} for nevergrad; "
         f"D = {args.dim} for the functions (paper_t0: D = 9); {args.wrapper_seeds} seeds per cell (seed s "
-        f"also draws instance s of each function). NGOpt with {NG_RUNS[0][1]} workers at "
-        f"{args.ng_evaluations} evaluations runs {choices}.",
+        f"also draws instance s of each function).{ngopt}",
         "",
         _legend(),
         "",
@@ -588,10 +589,8 @@ def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], ar
         "",
         wall_summary(rows),
         "",
-        count_summary(cma_rows, args.evaluations),
-        "",
-        count_summary(ng_rows, args.ng_evaluations),
-        "",
+        *([count_summary(cma_rows, args.evaluations), ""] if cma_rows else []),
+        *([count_summary(ng_rows, args.ng_evaluations), ""] if ng_rows else []),
         END,
     ])
 
@@ -629,15 +628,15 @@ def main(argv: list[str] | None = None) -> None:
     chosen = set(args.optimizers.split(","))
     names = args.problems.split(",")
     sections: list[tuple[str, str]] = []
-    if "peers" in parts:
+    pairs = [p for p in PAIRS if p.ours.split()[0].strip(",") in chosen]
+    if "peers" in parts and pairs:
         t0 = time.perf_counter()
-        pairs = [p for p in PAIRS if p.ours.split()[0].strip(",") in chosen]
         rows = run_all(args.dim, names, args.seeds, args.evaluations, pairs)
         sections.append((BEGIN, report(rows, argv, args, time.perf_counter() - t0)))
-    if "wrappers" in parts:
+    cma_pairs = [p for p in WRAPPER_PAIRS if p.ours == "cmaes" and "cmaes" in chosen]
+    ng_pairs = [p for p in WRAPPER_PAIRS if p.ours.startswith("nevergrad") and "nevergrad" in chosen]
+    if "wrappers" in parts and (cma_pairs or ng_pairs):
         t0 = time.perf_counter()
-        cma_pairs = [p for p in WRAPPER_PAIRS if p.ours == "cmaes" and "cmaes" in chosen]
-        ng_pairs = [p for p in WRAPPER_PAIRS if p.ours.startswith("nevergrad") and "nevergrad" in chosen]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # nevergrad's advice on settings, alike on both sides
             cma_rows = run_all(args.dim, names, args.wrapper_seeds, args.evaluations, cma_pairs)
