@@ -17,7 +17,16 @@ from metaopt.core import (
     ProblemError,
     Progress,
 )
-from metaopt.registry import available, make, optimizer_class, register
+from metaopt.registry import (
+    available,
+    available_problems,
+    make,
+    make_problem,
+    optimizer_class,
+    problem_class,
+    register,
+    register_problem,
+)
 
 __all__ = [
     "Budget",
@@ -31,8 +40,12 @@ __all__ = [
     "Progress",
     "Ranking",
     "available",
+    "available_problems",
     "make",
+    "make_problem",
     "optimizer_class",
+    "problem_class",
     "register",
+    "register_problem",
 ]
 __version__ = "0.1.0"

@@ -9,6 +9,7 @@ those files: :mod:`metaopt.run_figures`). :func:`build_job` turns a config into 
 from __future__ import annotations
 
 import logging
+import math
 import platform
 import sys
 import time
@@ -22,12 +23,9 @@ from omegaconf import DictConfig, OmegaConf
 import metaopt
 from metaopt.core import Budget, ConfigError, Optimizer
 from problems import catalog
-from problems.uav import PlanRecord, Scenario, UavOnlinePathProblem
+from problems.uav import PlanRecord, UavOnlinePathProblem
 
 log = logging.getLogger("metaopt")
-
-SCENARIOS = {"paper": Scenario.paper, "paper_literal": Scenario.paper}
-
 
 @dataclass(frozen=True)
 class Output:
@@ -51,10 +49,18 @@ class Job:
     meta: dict[str, Any]  # what result.json records of the config
     reference_lower_bound: bool = False  # run the convex reference beside a mission's optimizer
     output: Output = field(default_factory=Output)
+    tune_metric: str | None = None  # the job returns this metric of its result (metaopt.tune)
+    tune_lower_bound: float | None = None
 
 
-def build_job(cfg: DictConfig) -> Job:
-    """Turn a composed config into objects; raises :class:`ConfigError` with a one-line message."""
+def _message(e: BaseException) -> str:
+    """An exception's message on one line (its first line; the type's name if it has none)."""
+    lines = str(e).strip().splitlines()
+    return lines[0] if lines else type(e).__name__
+
+
+def build_optimizer(cfg: DictConfig) -> tuple[str, Optimizer]:
+    """``(name, optimizer)`` from ``cfg.optimizer`` and ``cfg.constraint_rule``."""
     if cfg.optimizer is None:
         raise ConfigError(
             "no optimizer selected: add +optimizer=NAME, NAME one of: " + ", ".join(metaopt.available())
@@ -63,70 +69,108 @@ def build_job(cfg: DictConfig) -> Job:
     assert isinstance(params, dict)
     name = params.pop("name")
     try:
-        optimizer = metaopt.make(name, constraint_rule=cfg.constraint_rule, **params)
+        return name, metaopt.make(name, constraint_rule=cfg.constraint_rule, **params)
     except ConfigError as e:
-        msg = str(e)
+        msg = _message(e)
         raise ConfigError(msg if msg.startswith(("optimizer", "unknown", "constraint_rule"))
                           else "optimizer." + msg) from None
 
-    p = cfg.problem
-    mission, problem = None, None
-    problem_params = OmegaConf.to_container(p, resolve=True)
-    assert isinstance(problem_params, dict)
-    problem_params.pop("name")
-    try:
-        if p.name in SCENARIOS:
-            mission = UavOnlinePathProblem(SCENARIOS[p.name](), **problem_params)
-        elif p.name in catalog.STATIC:
-            problem = catalog.make_static(p.name, **problem_params)
-            problem.evaluate(np.zeros((1, problem.dim)))  # compile/load kernels outside the timing
-        else:
-            names = sorted([*SCENARIOS, *catalog.STATIC])
-            raise ConfigError(f"problem={p.name!r}: allowed: {', '.join(names)}")
-    except ConfigError:
-        raise
-    except ValueError as e:
-        raise ConfigError(f"problem.{e}") from None
 
+def build_problem(problem_cfg: DictConfig) -> tuple[str, UavOnlinePathProblem | None, Any]:
+    """``(name, mission, static problem)`` from ``cfg.problem`` through the problem registry (one of
+    the two is None). Every ``ValueError`` of the problem's constructor becomes a one-line
+    :class:`ConfigError` prefixed ``problem.``."""
+    params = OmegaConf.to_container(problem_cfg, resolve=True)
+    assert isinstance(params, dict)
+    name = params.pop("name")
     try:
-        optimizer.check_problem(problem if mission is None else mission.instance(*mission.initial_state()))
+        built = metaopt.make_problem(name, **params)
     except ConfigError as e:
-        raise ConfigError(f"+optimizer={name} problem={p.name}: {e}") from None
+        msg = _message(e)
+        raise ConfigError(msg if msg.startswith("problem") else f"problem.{msg}") from None
+    except ValueError as e:
+        raise ConfigError(f"problem.{_message(e)}") from None
+    if isinstance(built, UavOnlinePathProblem):
+        return name, built, None
+    if name in catalog.STATIC:  # compile/load the built-in kernels outside the timing
+        built.evaluate(np.zeros((1, built.dim)))
+    return name, None, built
 
+
+def _budget(cfg: DictConfig) -> tuple[Budget, dict[str, Any]]:
     b = cfg.budget
     deadline = cfg.planner.deadline_s
-    if deadline is not None and not deadline > 0:
-        raise ConfigError(f"planner.deadline_s={deadline!r}: must be a positive number or null")
+    if deadline is not None and not (0 < deadline < math.inf):
+        raise ConfigError(f"planner.deadline_s={deadline!r}: must be a positive finite number or null")
     seconds = b.max_seconds if deadline is None else min(x for x in (b.max_seconds, deadline) if x)
-    evaluations = b.max_evaluations
+    evaluations, typed = b.max_evaluations, "max_evaluations"
     if b.evaluations_per_plan is not None:
         if evaluations is not None and evaluations != b.evaluations_per_plan:
             raise ConfigError(f"budget.evaluations_per_plan={b.evaluations_per_plan} and "
                               f"budget.max_evaluations={evaluations}: set only one")
-        evaluations = b.evaluations_per_plan
+        evaluations, typed = b.evaluations_per_plan, "evaluations_per_plan"
+    # Each limit is checked as given, so that the message names the key that was typed.
+    for key, name, value in ((typed, "max_evaluations", evaluations),
+                             ("max_iterations", "max_iterations", b.max_iterations),
+                             ("max_seconds", "max_seconds", b.max_seconds)):
+        try:
+            Budget(**{name: value})
+        except ConfigError as e:
+            raise ConfigError(f"budget.{key}{_message(e)[len(name):]}") from None
+    budget = Budget(evaluations, b.max_iterations, seconds)
+    recorded = {"max_evaluations": evaluations, "max_iterations": b.max_iterations,
+                "max_seconds": b.max_seconds, "deadline_s": deadline}
+    return budget, recorded
+
+
+def build_job(cfg: DictConfig) -> Job:
+    """Turn a composed config into objects; raises :class:`ConfigError` with a one-line message."""
+    name, optimizer = build_optimizer(cfg)
+    problem_name, mission, problem = build_problem(cfg.problem)
     try:
-        budget = Budget(evaluations, b.max_iterations, seconds)
+        optimizer.check_problem(problem if mission is None else mission.instance(*mission.initial_state()))
     except ConfigError as e:
-        raise ConfigError(f"budget.{e}") from None
+        raise ConfigError(f"+optimizer={name} problem={problem_name}: {_message(e)}") from None
+    reference = bool(cfg.reference.lower_bound)
+    if reference:
+        if mission is None:
+            raise ConfigError(f"reference.lower_bound=true: the convex reference runs beside a mission's "
+                              f"replans, and problem={problem_name} is not a mission")
+        try:  # the bound is certified for some planning models only: the reference's own check says which
+            metaopt.make("convex").check_problem(mission.instance(*mission.initial_state()))
+        except ConfigError as e:
+            raise ConfigError(f"reference.lower_bound=true with problem={problem_name}: "
+                              f"{_message(e)}") from None
+    budget, recorded_budget = _budget(cfg)
     if cfg.seed < 0 or cfg.scenario_seed < 0:
         raise ConfigError(f"seed={cfg.seed}, scenario_seed={cfg.scenario_seed}: seeds must be >= 0")
+    tune = cfg.get("tune")
+    metric = tune.metric if tune is not None else None
+    lower_bound = tune.lower_bound if tune is not None else None
+    if metric is not None or lower_bound is not None:
+        from metaopt import tune as tuning  # the report's metric definitions, loaded only when tuning
+
+        tuning.check_metric(metric, "mission" if mission is not None else "static",
+                            has_paper_cost=hasattr(problem if mission is None else mission.instance(
+                                *mission.initial_state()), "paper_cost"),
+                            lower_bound=lower_bound, reference=reference)
     meta = {
         "optimizer": name,
         "seed": int(cfg.seed),
         "scenario_seed": int(cfg.scenario_seed),
-        "problem": p.name,
+        "problem": problem_name,
         "constraint_rule": cfg.constraint_rule,
-        "reference_lower_bound": bool(cfg.reference.lower_bound),
+        "reference_lower_bound": reference,
         "optimizer_params": optimizer.params(),
-        "budget": {"max_evaluations": evaluations, "max_iterations": b.max_iterations,
-                   "max_seconds": b.max_seconds, "deadline_s": deadline},
+        "budget": recorded_budget,
     }
     o = cfg.output
     if int(o.plans_shown) < 1:
         raise ConfigError(f"output.plans_shown={o.plans_shown}: must be a positive integer")
     output = Output(bool(o.plots), int(o.plans_shown), bool(o.animation))
     return Job(optimizer, mission, problem, budget, int(cfg.seed), int(cfg.scenario_seed), meta,
-               reference_lower_bound=bool(cfg.reference.lower_bound), output=output)
+               reference_lower_bound=reference, output=output, tune_metric=metric,
+               tune_lower_bound=lower_bound)
 
 
 def _machine() -> dict[str, str]:

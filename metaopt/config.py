@@ -1,20 +1,24 @@
 """Structured configs: the schema Hydra validates every config and override against.
 
-The optimizer schemas are derived from the optimizers' own parameter dataclasses, so a newly registered
-optimizer gets a validated ``+optimizer=NAME`` group entry (from its YAML file if it has one, or from its
-defaults alone) without writing a schema by hand.
+The optimizer and problem schemas are derived from their own parameter dataclasses (see
+:mod:`metaopt.registry`), so a newly registered optimizer or problem gets a validated ``+optimizer=NAME``
+or ``problem=NAME`` group entry (from its YAML file if it has one, or from its defaults alone) without
+writing a schema by hand.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import types
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
 
-from metaopt.registry import available, optimizer_class
+from metaopt.registry import available, available_problems, optimizer_class, problem_class
 
 
 @dataclass
@@ -51,48 +55,13 @@ class OutputConfig:
 
 
 @dataclass
-class PlanProblemConfig:
-    """One static plan of the UAV problem (``problem=paper_t0``): the options of every plan."""
+class TuneConfig:
+    """``metric: NAME`` makes a job return that number (a float) instead of its result dict, so that a
+    tuning sweeper (``hydra/sweeper=optuna``) can use it; see :mod:`metaopt.tune` for the names.
+    ``lower_bound`` is the reference of ``t0_gap`` when the run does not compute its own."""
 
-    name: str = "paper_t0"
-    n_points: int = 9
-    yaw_unit: str = "deg"
-    start_heading_constraint: bool = True
-    normalized: bool = False
-    kernel: str = "auto"
-
-
-@dataclass
-class MissionProblemConfig(PlanProblemConfig):
-    """A receding-horizon mission (``problem=paper``): the plan options plus the mission's own."""
-
-    name: str = "paper"
-    control_period_s: float = 1.0
-    max_time_s: float = 300.0
-    # The planning model (problems.uav.PlanningModel); these defaults are the paper's, the presets
-    # conf/problem/paper.yaml and paper_literal.yaml set their own.
-    threat_model: str = "static"
-    target_model: str = "current"
-    horizon_m: Optional[float] = None  # noqa: UP045
-    encoding: str = "equal_step"
-    heading_step_m: float = 1000.0
-    fallback: str = "none"
-    fallback_horizon_s: float = 10.0
-    fallback_threat_model: Optional[str] = None  # noqa: UP045
-    robust_horizon_s: Optional[float] = None  # noqa: UP045
-    threat_margin_m: float = 0.0
-    warm_start: bool = False
-
-
-@dataclass
-class FunctionProblemConfig:
-    """A benchmark function (``problem=sphere``, ``rastrigin``, ...; see :mod:`problems.functions`)."""
-
-    name: str = "sphere"
-    dim: int = 10
-    shifted: bool = False
-    rotated: bool = False
-    instance_seed: int = 0
+    metric: Optional[str] = None  # noqa: UP045
+    lower_bound: Optional[float] = None  # noqa: UP045
 
 
 @dataclass
@@ -107,35 +76,90 @@ class MetaoptConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    tune: TuneConfig = field(default_factory=TuneConfig)
+
+
+def _schema(cls: type, name: str, skip: tuple[str, ...] = (), resolve: bool = True,
+            schema_name: str | None = None) -> type:
+    """A dataclass with a ``name`` field (default ``name``) and every init field of ``cls`` but ``skip``,
+    typed as OmegaConf can check (``X | None`` becomes ``Optional[X]``, unknown types ``Any``).
+    ``resolve=False`` types only the plain ``int``, ``float``, ``bool`` and ``str`` fields and leaves the
+    others to the class's own checks."""
+    hints = _hints(cls) if resolve else {}
+    fields: list[tuple[str, Any, Any]] = [("name", str, field(default=name))]
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name in skip:
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = field(default=f.default)
+        elif f.default_factory is not dataclasses.MISSING:
+            default = field(default_factory=f.default_factory)
+        else:
+            default = field(default=MISSING)  # a mandatory value: Hydra names it when absent
+        fields.append((f.name, _omegaconf_type(hints.get(f.name, f.type)), default))
+    schema = dataclasses.make_dataclass(schema_name or f"{cls.__name__}Config", fields)
+    schema.__module__ = __name__
+    return schema
 
 
 def optimizer_schema(name: str) -> type:
     """A dataclass with a ``name`` field and every parameter of optimizer ``name`` except the shared
     ``constraint_rule`` (set once at the top level, for every optimizer alike)."""
-    cls = optimizer_class(name)
-    fields: list[tuple[str, Any, Any]] = [("name", str, field(default=name))]
-    for f in dataclasses.fields(cls):
-        if f.init and f.name != "constraint_rule":
-            fields.append((f.name, f.type if not isinstance(f.type, str) else _resolve(f.type),
-                           field(default=f.default)))
-    return dataclasses.make_dataclass(f"{cls.__name__}Config", fields)
+    # The optimizers check their optional parameters themselves, with messages naming the range.
+    return _schema(optimizer_class(name), name, skip=("constraint_rule",), resolve=False)
 
 
-def _resolve(annotation: str) -> Any:
-    return {"int": int, "float": float, "bool": bool, "str": str}.get(annotation, Any)
+def problem_schema(name: str) -> type:
+    """A dataclass with a ``name`` field and every parameter of the registered problem ``name``."""
+    return _schema(problem_class(name), name, schema_name=f"problem_{name}")
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    try:
+        return typing.get_type_hints(cls)
+    except Exception:  # a user's annotation that cannot be resolved: fall back to the plain names
+        return {}
+
+
+_SIMPLE = {"int": int, "float": float, "bool": bool, "str": str}
+
+
+def _omegaconf_type(annotation: Any) -> Any:
+    if isinstance(annotation, str):
+        return _SIMPLE.get(annotation, Any)
+    if annotation in (int, float, bool, str):
+        return annotation
+    args = typing.get_args(annotation)
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType) and type(None) in args:
+        rest = [a for a in args if a is not type(None)]
+        if len(rest) == 1 and rest[0] in (int, float, bool, str):
+            return Optional[rest[0]]  # noqa: UP045
+    return Any
+
+
+def _shipped(group: str) -> set[str]:
+    return {p.name[:-5] for p in (resources.files("conf") / group).iterdir() if p.name.endswith(".yaml")}
+
+
+# Schema names the problem presets of earlier versions referred to (kept for presets written for them).
+_PROBLEM_ALIASES = {"mission": "paper", "plan": "paper_t0", "function": "sphere"}
 
 
 def register_configs() -> None:
     """Store the schemas in Hydra's ConfigStore (idempotent)."""
     cs = ConfigStore.instance()
     cs.store(name="metaopt_schema", node=MetaoptConfig)
-    cs.store(group="schema/problem", name="mission", node=MissionProblemConfig)
-    cs.store(group="schema/problem", name="plan", node=PlanProblemConfig)
-    cs.store(group="schema/problem", name="function", node=FunctionProblemConfig)
-    shipped = {p.name[:-5] for p in (resources.files("conf") / "optimizer").iterdir()
-               if p.name.endswith(".yaml")}
+    shipped = _shipped("optimizer")
     for name in available():
         schema = optimizer_schema(name)
         cs.store(group="schema/optimizer", name=name, node=schema)
         if name not in shipped:  # a user's optimizer without a YAML file: its defaults are its config
             cs.store(group="optimizer", name=name, node=schema)
+    shipped = _shipped("problem")
+    for name in available_problems():
+        schema = problem_schema(name)
+        cs.store(group="schema/problem", name=name, node=schema)
+        if name not in shipped:  # a user's problem without a YAML file
+            cs.store(group="problem", name=name, node=schema)
+    for alias, name in _PROBLEM_ALIASES.items():
+        cs.store(group="schema/problem", name=alias, node=problem_schema(name))

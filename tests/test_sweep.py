@@ -51,15 +51,35 @@ def results(sweep: Path) -> dict[str, dict]:
     return {p.parent.name: json.loads(p.read_text()) for p in sweep.glob("*/result.json")}
 
 
+def log_lines(sweep: Path) -> list[list[str]]:
+    """The sweep's log, one list of fields per job: time, number, status, overrides, detail."""
+    return [ln.split("\t") for ln in (sweep / "sweep.log").read_text().splitlines()]
+
+
+def bar_states(stderr: str) -> list[str]:
+    """Every state the progress bar was drawn in (tqdm redraws with carriage returns)."""
+    return [s.strip() for s in stderr.replace("\r", "\n").splitlines() if s.strip().startswith("sweep:")]
+
+
 @pytest.mark.slow
-def test_progress_lines_and_resume(tmp_path: Path) -> None:
+def test_progress_bar_sweep_log_and_resume(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
     args = ["-m", "+optimizer=wpa,iwpa", "seed=0,1", *SMALL, f"hydra.sweep.dir={sweep}"]
     first = run(args, tmp_path)
     assert first.returncode == 0, first.stderr
-    lines = [ln for ln in first.stdout.splitlines() if " jobs] #" in ln]
-    assert [ln.split("]")[0] for ln in lines] == ["[1/4 jobs", "[2/4 jobs", "[3/4 jobs", "[4/4 jobs"]
-    assert all("timeout at t=2.0 s" in ln for ln in lines)
+    # no per-replan line and no per-job launch line on the console: one bar, then one summary line
+    assert "t=    0 s" not in first.stdout + first.stderr and "#0 :" not in first.stdout
+    states = bar_states(first.stderr)
+    assert states[-1].startswith("sweep: 100%") and "4/4" in states[-1]
+    assert "finished=4, failed=0, skipped=0" in states[-1]
+    assert any("<" in s and "4/4" not in s and "finished=" in s for s in states)  # an ETA while running
+    assert f"sweep {sweep}: 4 jobs ended in" in first.stdout
+    assert "4 finished, 0 failed, 0 skipped" in first.stdout
+    rows = log_lines(sweep)
+    assert sorted(int(r[1]) for r in rows) == [0, 1, 2, 3] and {r[2] for r in rows} == {"finished"}
+    assert all(r[4] == "timeout at t=2.0 s" for r in rows)
+    # ... while each job's own log keeps its replan lines
+    assert "t=    1 s" in (sweep / "0" / "metaopt.log").read_text()
     before = results(sweep)
     assert len(before) == 4
 
@@ -68,12 +88,23 @@ def test_progress_lines_and_resume(tmp_path: Path) -> None:
     stamps = {k: (sweep / k / "result.json").stat().st_mtime_ns for k in before if k != "2"}
     second = run([*args, "resume=true"], tmp_path)
     assert second.returncode == 0, second.stderr
-    skipped = [ln for ln in second.stdout.splitlines() if "(already done, skipped)" in ln]
-    assert len(skipped) == 3
+    assert "finished=1, failed=0, skipped=3" in bar_states(second.stderr)[-1]
+    assert "1 finished, 0 failed, 3 skipped" in second.stdout
+    new_rows = log_lines(sweep)[4:]  # the log keeps the first sweep's lines; the bar counts the new ones
+    assert sorted((int(r[1]), r[2]) for r in new_rows) == [(0, "skipped"), (1, "skipped"), (2, "finished"),
+                                                           (3, "skipped")]
     assert {k: (sweep / k / "result.json").stat().st_mtime_ns for k in stamps} == stamps
     after = results(sweep)
     assert after["2"]["evaluations"] == before["2"]["evaluations"]
     assert after["2"]["terminal_time_s"] == before["2"]["terminal_time_s"]
+
+
+@pytest.mark.slow
+def test_verbose_sweep_shows_the_replan_lines(tmp_path: Path) -> None:
+    proc = run(["-m", "+optimizer=wpa", *SMALL, "hydra.verbose=metaopt", f"hydra.sweep.dir={tmp_path / 's'}"],
+               tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "t=    1 s" in proc.stdout + proc.stderr
 
 
 @pytest.mark.slow
@@ -101,7 +132,10 @@ def test_failing_job_leaves_error_file_and_keeps_the_others(tmp_path: Path) -> N
     error = (sweep / "1" / "error.txt").read_text()
     assert error.splitlines()[0] == "RuntimeError: this optimizer always fails"
     assert not (sweep / "1" / "result.json").exists()
-    assert "FAILED: this optimizer always fails" in proc.stdout
+    assert "job #1 failed: RuntimeError: this optimizer always fails" in proc.stderr
+    assert "finished=1, failed=1, skipped=0" in bar_states(proc.stderr)[-1]
+    assert "1 finished, 1 failed, 0 skipped" in proc.stdout
+    assert "Traceback" not in proc.stderr  # it is in error.txt
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 # The paper's mission (SPEC section 1), flown under receding horizon control.
 defaults:
-  - /schema/problem/mission@_here_
+  - /schema/problem/paper@_here_
   - _self_
 
 name: paper

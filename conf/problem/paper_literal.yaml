@@ -2,7 +2,7 @@
 # threats where they are, heads for the target's current position, reaches all the way to it in the
 # equal-step encoding, and is flown as it is (no fallback). UAV0 still turns like an aircraft in flight.
 defaults:
-  - /schema/problem/mission@_here_
+  - /schema/problem/paper_literal@_here_
   - _self_
 
 name: paper_literal

@@ -1,6 +1,6 @@
 # The plan at t = 0 of the paper's mission, solved once (for convergence studies, the paper's fig. 6).
 defaults:
-  - /schema/problem/plan@_here_
+  - /schema/problem/paper_t0@_here_
   - _self_
 
 name: paper_t0

@@ -1,7 +1,7 @@
 # The schwefel benchmark function (problems/functions.py). For the shifted and rotated form (a random
 # optimum and rotation drawn from instance_seed): problem.shifted=true problem.rotated=true
 defaults:
-  - /schema/problem/function@_here_
+  - /schema/problem/schwefel@_here_
   - _self_
 
 name: schwefel
