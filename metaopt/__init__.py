@@ -27,6 +27,7 @@ from metaopt.registry import (
     register,
     register_problem,
 )
+from metaopt.runs import save_run
 
 __all__ = [
     "Budget",
@@ -47,5 +48,6 @@ __all__ = [
     "problem_class",
     "register",
     "register_problem",
+    "save_run",
 ]
 __version__ = "0.1.0"

@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 import metaopt
 from metaopt.core import Budget, ConfigError, Optimizer
+from metaopt.runs import run_meta
 from problems import catalog
 from problems.uav import PlanRecord, UavOnlinePathProblem
 
@@ -142,6 +143,7 @@ def build_job(cfg: DictConfig) -> Job:
             raise ConfigError(f"reference.lower_bound=true with problem={problem_name}: "
                               f"{_message(e)}") from None
     budget, recorded_budget = _budget(cfg)
+    deadline = recorded_budget["deadline_s"]
     if cfg.seed < 0 or cfg.scenario_seed < 0:
         raise ConfigError(f"seed={cfg.seed}, scenario_seed={cfg.scenario_seed}: seeds must be >= 0")
     tune = cfg.get("tune")
@@ -154,16 +156,10 @@ def build_job(cfg: DictConfig) -> Job:
                             has_paper_cost=hasattr(problem if mission is None else mission.instance(
                                 *mission.initial_state()), "paper_cost"),
                             lower_bound=lower_bound, reference=reference)
-    meta = {
-        "optimizer": name,
-        "seed": int(cfg.seed),
-        "scenario_seed": int(cfg.scenario_seed),
-        "problem": problem_name,
-        "constraint_rule": cfg.constraint_rule,
-        "reference_lower_bound": reference,
-        "optimizer_params": optimizer.params(),
-        "budget": recorded_budget,
-    }
+    meta = run_meta(optimizer, problem_name, int(cfg.seed), int(cfg.scenario_seed), budget, deadline,
+                    reference)
+    # the limits as set: the budget's max_seconds may be the deadline, recorded apart
+    meta["budget"]["max_seconds"] = recorded_budget["max_seconds"]
     o = cfg.output
     if int(o.plans_shown) < 1:
         raise ConfigError(f"output.plans_shown={o.plans_shown}: must be a positive integer")
