@@ -143,7 +143,7 @@ def one_line(ex: BaseException, argv: list[str] = ()) -> str:  # type: ignore[as
     if "Could not find" in text and "Available options" in text:
         options = [ln.strip() for ln in text.splitlines()[2:] if ln.strip() and ":" not in ln]
         head = f"{head}; available: {', '.join(options)}"
-    if "Could not override 'problem." in text and "not in" in text:
+    if "Could not override 'problem." in head and " not in " in head:
         chosen = next((a.split("=", 1)[1] for a in argv if a.startswith("problem=")), "paper")
         try:
             from metaopt.registry import problem_parameters
