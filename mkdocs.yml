@@ -12,7 +12,7 @@ nav:
   - Results: results.md
   - Run files and reports: files.md
   - Performance: performance.md
-  - Extending: optimizers, problems, tuning, clusters: extending.md
+  - Extending (optimizers, problems, tuning, clusters): extending.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md
 markdown_extensions:
