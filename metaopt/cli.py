@@ -138,6 +138,9 @@ def one_line(ex: BaseException, argv: list[str] = ()) -> str:  # type: ignore[as
     head = text.splitlines()[0] if text else type(ex).__name__
     if head.startswith("Error merging override "):
         head = head[len("Error merging override "):]
+    more = [ln.strip() for ln in text.splitlines()[1:] if ln.strip()]
+    if head.endswith(":") and more:  # "... raised while composing config:" then what was raised
+        head = f"{head} {more[0]}"
     if cause is not None and str(cause).strip():
         head = f"{head}: {str(cause).strip().splitlines()[0]}"
     if "Could not find" in text and "Available options" in text:
@@ -151,6 +154,8 @@ def one_line(ex: BaseException, argv: list[str] = ()) -> str:  # type: ignore[as
             head = f"{head}; allowed: {', '.join(problem_parameters(chosen))}"
         except Exception:  # an unknown problem: its own message comes first
             pass
+    if "hydra/sweeper/optuna" in text or "hydra/sweeper: optuna" in text:
+        head += ' (the Optuna sweeper is an optional extra: pip install -e ".[tune]")'
     if "Could not override 'optimizer'" in text:
         typed = next((a for a in argv if a.startswith("optimizer=")), "optimizer=NAME")
         head = (f"{typed}: the optimizer is added to the config, not replaced: write +{typed} "
