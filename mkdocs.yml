@@ -15,6 +15,7 @@ nav:
   - Extending (optimizers, problems, tuning, clusters): extending.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md
+  - Clairvoyant ceiling: ceiling.md
 markdown_extensions:
   - tables
   - toc:

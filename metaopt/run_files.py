@@ -121,6 +121,8 @@ PLANS = CsvFormat("plans.csv", (
     Column("iterations", int, "optimizer iterations spent on this plan"),
     Column("wall_s", float, "wall time of this replan (s)", write=_f6),
     Column("stop_reason", str, "why the optimizer stopped (max_evaluations, max_iterations, ...)"),
+    Column("replan_s", float, "wall time of the whole replan: building the plan, the optimizer, the checks "
+           "and the fallback (s)", required=False, write=_f6),
     Column("flown", str, "what UAV0 followed until the next replan: plan, or the evasive manoeuvre that "
            "replaced it (e.g. left_60)", required=False),
     Column("robust_feasible", bool, "1 when the plan is feasible under the robust threat model too",
@@ -138,13 +140,15 @@ CONVERGENCE = CsvFormat("convergence.csv", (
 ))
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
+def write_text_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary name and rename it into place, so a reader never sees half a file."""
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, path)
 
 
-def _write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
+def write_csv_atomic(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
+    """A CSV file (header, then rows of cells) written as :func:`write_text_atomic` writes text."""
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
@@ -160,7 +164,7 @@ def write_table(out_dir: Path, fmt: CsvFormat, rows: Iterable[Sequence[Any]],
     A value of ``None`` is written as an empty cell (an optional value that is absent)."""
     writers = [c.write for c in fmt.columns] + [extra_write] * len(extra)
     path = out_dir / fmt.file_name
-    _write_csv(path, fmt.names + list(extra),
+    write_csv_atomic(path, fmt.names + list(extra),
                ([("" if v is None else w(v)) for w, v in zip(writers, row, strict=True)] for row in rows))
     return path
 
@@ -181,7 +185,7 @@ def write_plans(out_dir: Path, plans: Sequence[PlanRecord]) -> Path:
     for p in plans:
         head = [p.t_s]
         tail = [p.objective, p.paper_cost, p.violation, p.feasible, p.evaluations, p.iterations, p.wall_s,
-                p.stop_reason, p.flown, p.robust_feasible] + [p.extra.get(k) for k in extra]
+                p.stop_reason, p.replan_s, p.flown, p.robust_feasible] + [p.extra.get(k) for k in extra]
         rows.extend([*head, i, x, y, *tail] for i, (x, y) in enumerate(p.waypoints_m))
     return write_table(out_dir, PLANS, rows, extra)
 
@@ -438,7 +442,7 @@ def _finite(x: float) -> float | None:
 def write_result(out_dir: Path, summary: Mapping[str, Any]) -> Path:
     """result.json; written last by a run, so that its presence means the run is complete."""
     path = out_dir / RESULT
-    _atomic_write_text(path, json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(path, json.dumps(summary, indent=2) + "\n")
     return path
 
 
@@ -491,6 +495,8 @@ def mission_summary(result: MissionResult, scenario: Scenario, meta: Mapping[str
         "evaluations_per_plan_median": float(statistics.median(evals)) if evals else 0.0,
         "plan_seconds_median": float(statistics.median(walls)) if walls else 0.0,
         "plan_seconds_max": float(max(walls)) if walls else 0.0,
+        "replan_seconds_median": float(statistics.median(p.replan_s for p in result.plans))
+        if result.plans else 0.0,
         "infeasible_plans": sum(not p.feasible for p in result.plans),
         "deadline_hits": sum(p.stop_reason == "max_seconds" for p in result.plans),
         "first_plan": first,
