@@ -22,7 +22,7 @@ pytestmark = pytest.mark.slow  # every test here starts subprocesses
 SMALL = ["budget.max_iterations=2", "optimizer.pack_size=20", "problem.max_time_s=4"]
 AIRCRAFT = ["uav0", "target", "threat1", "threat2", "threat3"]
 PNG = b"\x89PNG\r\n\x1a\n"
-WALL_KEYS = {"mission_wall_s", "plan_seconds_median", "plan_seconds_max", "wall_s"}
+WALL_KEYS = {"mission_wall_s", "plan_seconds_median", "plan_seconds_max", "replan_seconds_median", "wall_s"}
 
 
 def _env():
@@ -194,8 +194,9 @@ def test_same_seed_same_results(runs):
     assert (a / "convergence.csv").read_bytes() == (b / "convergence.csv").read_bytes()
     ha, rows_a = _read_csv(a / "plans.csv")
     _, rows_b = _read_csv(b / "plans.csv")
-    wall = ha.index("wall_s")
-    assert [r[:wall] + r[wall + 1:] for r in rows_a] == [r[:wall] + r[wall + 1:] for r in rows_b]
+    walls = {ha.index(c) for c in ("wall_s", "replan_s") if c in ha}  # wall-clock columns differ by run
+    assert [[c for i, c in enumerate(r) if i not in walls] for r in rows_a] == \
+        [[c for i, c in enumerate(r) if i not in walls] for r in rows_b]
     assert not (b / "mission.png").exists()  # output.plots=false
     # WPA is another algorithm: same seed, other figures. (In paper mode WPA and IWPA draw the same
     # random numbers, so their best-so-far can coincide; the evaluation counts cannot, h' = 6h.)
