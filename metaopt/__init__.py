@@ -17,7 +17,17 @@ from metaopt.core import (
     ProblemError,
     Progress,
 )
-from metaopt.registry import available, make, optimizer_class, register
+from metaopt.registry import (
+    available,
+    available_problems,
+    make,
+    make_problem,
+    optimizer_class,
+    problem_class,
+    register,
+    register_problem,
+)
+from metaopt.runs import save_run
 
 __all__ = [
     "Budget",
@@ -31,8 +41,13 @@ __all__ = [
     "Progress",
     "Ranking",
     "available",
+    "available_problems",
     "make",
+    "make_problem",
     "optimizer_class",
+    "problem_class",
     "register",
+    "register_problem",
+    "save_run",
 ]
 __version__ = "0.1.0"
