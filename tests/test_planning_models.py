@@ -467,3 +467,34 @@ def test_warm_start_hands_the_previous_plan_carried_over(encoding):
     seen.clear()
     off.run(Recording(), metaopt.Budget(max_evaluations=200))
     assert all(x0 is None for _, x0 in seen)
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("x_m", math.nan, "x_m=nan"), ("y_m", math.inf, "y_m=inf"), ("heading_deg", math.nan, "heading_deg=nan"),
+    ("speed_m_s", math.nan, "speed_m_s=nan"), ("speed_m_s", -1.0, "speed_m_s=-1.0"),
+    ("radius_m", 0.0, "radius_m=0.0"), ("radius_m", "3000", "radius_m='3000'"), ("x_m", True, "x_m=True"),
+])
+def test_aircraft_refuses_bad_numbers(field, value, match):
+    kw = {"name": "t", "x_m": 0.0, "y_m": 0.0, "heading_deg": 0.0, "speed_m_s": 100.0, "radius_m": 1000.0}
+    kw[field] = value
+    with pytest.raises(ValueError, match=match):
+        Aircraft(**kw)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"half_width_m": math.nan}, "half_width_m=nan"), ({"half_width_m": -5.0}, "half_width_m=-5.0"),
+    ({"turn_interval_s": 0.0}, "turn_interval_s=0.0"), ({"turn_interval_s": 2.5}, "turn_interval_s=2.5"),
+    ({"max_yaw_change_deg": 200.0}, "max_yaw_change_deg=200.0"), ({"time_step_s": math.inf}, "time_step_s=inf"),
+])
+def test_scenario_refuses_bad_settings(kw, match):
+    sc = Scenario.paper()
+    with pytest.raises(ValueError, match=match):
+        Scenario(uav=sc.uav, target=sc.target, threats=sc.threats, **kw)
+
+
+def test_scenario_refuses_a_standing_uav_and_an_aircraft_outside():
+    sc = Scenario.paper()
+    with pytest.raises(ValueError, match="UAV0 must move"):
+        Scenario(uav=Aircraft("uav0", 0.0, 0.0, 0.0, 0.0, 5000.0), target=sc.target, threats=sc.threats)
+    with pytest.raises(ValueError, match="outside the airspace"):
+        Scenario(uav=sc.uav, target=Aircraft("target", 12000.0, 0.0, 0.0, 1.0, 1.0), threats=sc.threats)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 
@@ -19,6 +20,19 @@ class Aircraft:
     heading_deg: float
     speed_m_s: float
     radius_m: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"aircraft name={self.name!r}: must be a non-empty string")
+        for key in ("x_m", "y_m", "heading_deg", "speed_m_s", "radius_m"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{self.name}: {key}={value!r}: must be a finite number")
+            object.__setattr__(self, key, float(value))
+        if self.speed_m_s < 0:
+            raise ValueError(f"{self.name}: speed_m_s={self.speed_m_s}: must be >= 0")
+        if self.radius_m <= 0:
+            raise ValueError(f"{self.name}: radius_m={self.radius_m}: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -39,11 +53,25 @@ class Scenario:
     notes: dict[str, str] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
+        if not all(isinstance(a, Aircraft) for a in (self.uav, self.target, *self.threats)):
+            raise ValueError("uav, target and every threat must be Aircraft")
+        for key, low, high in (("half_width_m", 0.0, math.inf), ("turn_interval_s", 0.0, math.inf),
+                               ("max_yaw_change_deg", -1e-300, 180.0), ("time_step_s", 0.0, math.inf)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or not low < value <= high:
+                raise ValueError(f"{key}={value!r}: must be a finite number in ({max(low, 0.0):g}, {high:g}]"
+                                 if key != "max_yaw_change_deg" else
+                                 f"{key}={value!r}: must be a number in [0, 180]")
+        steps = self.turn_interval_s / self.time_step_s
+        if abs(steps - round(steps)) > 1e-9:
+            raise ValueError(f"turn_interval_s={self.turn_interval_s}: must be a multiple of time_step_s="
+                             f"{self.time_step_s}")
+        if self.uav.speed_m_s <= 0:
+            raise ValueError(f"{self.uav.name}: speed_m_s={self.uav.speed_m_s}: UAV0 must move (> 0)")
         for a in (self.uav, self.target, *self.threats):
             if abs(a.x_m) > self.half_width_m or abs(a.y_m) > self.half_width_m:
                 raise ValueError(f"{a.name} starts outside the airspace at ({a.x_m}, {a.y_m})")
-            if a.speed_m_s < 0:
-                raise ValueError(f"{a.name}: speed_m_s={a.speed_m_s} must be >= 0")
         names = [a.name for a in (self.uav, self.target, *self.threats)]
         if len(set(names)) != len(names):
             raise ValueError(f"aircraft names must be distinct, got {names}")
