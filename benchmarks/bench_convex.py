@@ -31,7 +31,7 @@ import numpy as np
 
 import metaopt
 from problems import catalog
-from problems.uav import EqualStepProblem, Scenario, UavOnlinePathProblem
+from problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
 from problems.uav.convex import ConvexReference
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "convex.md"
@@ -117,7 +117,7 @@ def gaps_at_t0(lb: float, ub: float, seeds: int, budgets: list[int]) -> str:
 
 
 def missions(budget: int) -> str:
-    mission = UavOnlinePathProblem(Scenario.paper())
+    mission = UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL)
     res = mission.run(metaopt.make("convex"), metaopt.Budget(max_evaluations=budget), seed=0)
     walls = [p.wall_s for p in res.plans]
     solves = [p.extra["solve_s_median"] for p in res.plans]

@@ -148,8 +148,12 @@ def _check_mission_dir(run_dir: Path, optimizer: str):
         total += int(plan[0][8])
         i = int(t)
         np.testing.assert_allclose([float(plan[0][2]), float(plan[0][3])], track["uav0"][i, 1:3], atol=1e-6)
-        np.testing.assert_allclose([float(plan[-1][2]), float(plan[-1][3])], track["target"][i, 1:3],
-                                   atol=1e-6)
+        end = np.array([float(plan[-1][2]), float(plan[-1][3])])
+        planning = res["planning"]
+        if planning["target_model"] == "current" and planning["horizon_m"] is None:  # the paper's plan
+            np.testing.assert_allclose(end, track["target"][i, 1:3], atol=1e-6)
+        else:  # problem=paper: toward the aim point, at most the horizon away
+            assert np.hypot(*(end - track["uav0"][i, 1:3])) <= planning["horizon_m"] + 1e-6
         assert (plan[0][5] != "inf") == bool(int(plan[0][7]))
     assert total == res["evaluations"]
     first = [r for r in rows if float(r[0]) == 0.0]

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 import metaopt
 from metaopt import Budget, ConfigError
 from problems.catalog import paper_t0
-from problems.uav import EqualStepProblem, Scenario, UavOnlinePathProblem
+from problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
 from problems.uav import convex as cvx
 from problems.uav.convex import ConvexReference, lower_bound_reference, relaxation_at
 from problems.uav.geometry import to_world
@@ -328,7 +328,7 @@ def test_optimizer_under_a_tiny_budget_still_bounds():
 def test_mission_reference_gives_every_plan_a_bound(tmp_path):
     from metaopt.run_files import write_mission
 
-    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3.0)
+    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3.0, planning=PAPER_MODEL)
     res = mission.run(metaopt.make("wpa", pack_size=10, max_iterations=3), seed=0,
                       reference=lower_bound_reference())
     assert len(res.plans) == 3
@@ -342,7 +342,7 @@ def test_mission_reference_gives_every_plan_a_bound(tmp_path):
 
 
 def test_convex_flies_the_mission():
-    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=5.0)
+    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=5.0, planning=PAPER_MODEL)
     res = mission.run(metaopt.make("convex"), Budget(max_evaluations=1000), seed=0)
     for plan in res.plans:
         assert plan.feasible and plan.extra["lower_bound"] <= plan.objective

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from problems.uav import Aircraft, Scenario, UavOnlinePathProblem
+from problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
 from problems.uav.geometry import wrap_deg
 from problems.uav.guidance import PursuitGuidance, distance_to_path
 from problems.uav.mission import PlanningModel, evasive_manoeuvres, path_violation
@@ -88,7 +88,7 @@ def test_mission_plans_toward_the_predicted_aim_within_the_horizon():
     assert p.length_m == pytest.approx(6000.0)
     direction = (p.target - p.start) / 6000.0
     assert direction == pytest.approx((aim - pos[0]) / np.hypot(*(aim - pos[0])))
-    assert UavOnlinePathProblem(sc).instance(pos, vel).target == pytest.approx(pos[1])
+    assert UavOnlinePathProblem(sc, planning=PAPER_MODEL).instance(pos, vel).target == pytest.approx(pos[1])
 
 
 # ---------------------------------------------------------------- the robust model's bound
@@ -271,7 +271,7 @@ def test_feasible_plans_are_flown_without_departure():
     sc = Scenario(uav=Aircraft("uav0", -9000.0, -9000.0, 45.0, 200.0, 5000.0),
                   target=Aircraft("target", 9000.0, 9000.0, 225.0, 400.0, 4000.0),
                   threats=(Aircraft("t", 9000.0, -9000.0, 90.0, 200.0, 1000.0),))
-    mission = UavOnlinePathProblem(sc, max_time_s=12)
+    mission = UavOnlinePathProblem(sc, max_time_s=12, planning=PAPER_MODEL)
 
     class Straight:
         def minimize(self, problem, budget, rng, callback=None):
@@ -320,9 +320,10 @@ class _Straight:
 
 
 def test_evasive_fallback_avoids_a_fatal_plan():
-    shot = UavOnlinePathProblem(_ambush(), max_time_s=120).run(_Straight())
+    shot = UavOnlinePathProblem(_ambush(), max_time_s=120, planning=PAPER_MODEL).run(_Straight())
     assert shot.outcome == "shot_down" and shot.fallbacks == 0
-    safe = UavOnlinePathProblem(_ambush(), max_time_s=120, fallback="evasive", fallback_horizon_s=10.0)
+    safe = UavOnlinePathProblem(_ambush(), max_time_s=120, planning=PAPER_MODEL, fallback="evasive",
+                                fallback_horizon_s=10.0)
     res = safe.run(_Straight())
     assert res.outcome != "shot_down" and res.fallbacks > 0
     assert res.min_threat_clearance_m > 0 and res.turn_violations == 0
@@ -451,8 +452,8 @@ def test_warm_start_hands_the_previous_plan_carried_over(encoding):
             seen.append((problem, None if x0 is None else x0.copy()))
             return self.inner.minimize(problem, budget, rng, x0=x0)
 
-    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3, warm_start=True, encoding=encoding,
-                                   horizon_m=8000.0)
+    mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3, planning=PAPER_MODEL, warm_start=True,
+                                   encoding=encoding, horizon_m=8000.0)
     res = mission.run(Recording(), metaopt.Budget(max_evaluations=200))
     assert seen[0][1] is None and all(x0 is not None for _, x0 in seen[1:])
     for k in range(1, len(seen)):
@@ -498,3 +499,41 @@ def test_scenario_refuses_a_standing_uav_and_an_aircraft_outside():
         Scenario(uav=Aircraft("uav0", 0.0, 0.0, 0.0, 0.0, 5000.0), target=sc.target, threats=sc.threats)
     with pytest.raises(ValueError, match="outside the airspace"):
         Scenario(uav=sc.uav, target=Aircraft("target", 12000.0, 0.0, 0.0, 1.0, 1.0), threats=sc.threats)
+
+
+def test_default_model_is_the_measured_one_and_paper_model_the_papers():
+    m = UavOnlinePathProblem(Scenario.paper())
+    assert m.planning == PlanningModel()
+    assert (m.planning.threat_model, m.planning.fallback) != ("static", "none")
+    lit = UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL)
+    assert (lit.planning.threat_model, lit.planning.target_model, lit.planning.horizon_m,
+            lit.planning.encoding, lit.planning.fallback) == ("static", "current", None, "equal_step", "none")
+    # one field given as a keyword replaces the model's
+    assert UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL, threat_model="robust") \
+        .planning.threat_model == "robust"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, message", [
+    (["problem.threat_model=psychic"], "problem.threat_model='psychic': allowed values are static, predicted, robust"),
+    (["problem.horizon_m=-5"], "problem.horizon_m=-5.0: must be a positive number of metres or null"),
+    (["problem.encoding=spline"], "problem.encoding='spline': allowed values are equal_step, heading"),
+    (["problem.target_model=future"], "problem.target_model='future'"),
+    (["problem.fallback=pray"], "problem.fallback='pray'"),
+    (["problem.encoding=heading", "problem.heading_step_m=100"], "step_m=100: must be >= min_segment_m=500"),
+    (["+optimizer=convex"], "convex supports threat_model=static only"),
+    (["+optimizer=convex", "problem=paper_literal", "problem.encoding=heading"],
+     "convex supports encoding=equal_step only"),
+])
+def test_cli_refuses_bad_planning_input_in_one_line(tmp_path, args, message):
+    import subprocess
+    import sys
+
+    opt = [] if any(a.startswith("+optimizer") for a in args) else ["+optimizer=iwpa"]
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "metaopt", *opt, *args, f"hydra.run.dir={out}"],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"metaopt: error: {proc.stderr.split('error: ', 1)[1].strip()}"]
+    assert message in proc.stderr
+    assert not out.exists()  # nothing written

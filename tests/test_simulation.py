@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import metaopt
-from problems.uav import Aircraft, Scenario, UavOnlinePathProblem
+from problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
 from problems.uav.geometry import turn_angles_deg, wrap_deg
 from problems.uav.guidance import distance_to_path
 from problems.uav.simulation import Track, closest_approach, move_reflecting
@@ -183,7 +183,7 @@ def test_closest_approach_contact_at_start_and_parallel():
 
 def test_straight_mission_speeds_plans_and_timeout():
     sc = Scenario.paper()
-    res = UavOnlinePathProblem(sc, max_time_s=15).run(FixedPlan(0.0), scenario_seed=5)
+    res = UavOnlinePathProblem(sc, planning=PAPER_MODEL, max_time_s=15).run(FixedPlan(0.0), scenario_seed=5)
     # The straight line meets the centre threat only after ~24 s: the mission must time out at 15 s.
     assert res.outcome == "timeout" and res.terminal_time_s == 15.0
     uav, tgt = rows_of(res, "uav0"), rows_of(res, "target")
@@ -212,7 +212,7 @@ def test_uav_follows_a_bent_plan_turning_like_an_aircraft():
     # One zigzag plan flown for 30 s (6000 m): its vertices turn by more than the 30 degree limit, so the
     # aircraft cannot fly it exactly; it follows it at most 30 degrees a second, staying near it.
     sc = quiet_scenario()
-    mission = UavOnlinePathProblem(sc, control_period_s=30.0, max_time_s=30)
+    mission = UavOnlinePathProblem(sc, planning=PAPER_MODEL, control_period_s=30.0, max_time_s=30)
     opt = FixedPlan(0.3, zigzag=True)
     res = mission.run(opt)
     assert opt.calls == 1 and res.replans == 1
@@ -232,7 +232,7 @@ def test_uav_follows_a_bent_plan_turning_like_an_aircraft():
 
 
 def test_enemies_turn_only_every_10_s_by_at_most_30_deg():
-    res = UavOnlinePathProblem(quiet_scenario(), max_time_s=44).run(FixedPlan(0.0), scenario_seed=11)
+    res = UavOnlinePathProblem(quiet_scenario(), planning=PAPER_MODEL, max_time_s=44).run(FixedPlan(0.0), scenario_seed=11)
     assert res.outcome == "timeout"
     for name, speed in (("target", 50.0), ("t1", 50.0), ("t2", 80.0)):
         r = rows_of(res, name)
@@ -252,7 +252,7 @@ def test_enemies_turn_only_every_10_s_by_at_most_30_deg():
 
 
 def test_scenario_seed_fixes_enemy_tracks_whatever_the_optimizer():
-    mission = UavOnlinePathProblem(quiet_scenario(), max_time_s=25)
+    mission = UavOnlinePathProblem(quiet_scenario(), planning=PAPER_MODEL, max_time_s=25)
     a = mission.run(FixedPlan(0.0), seed=0, scenario_seed=3)
     b = mission.run(FixedPlan(0.2), seed=99, scenario_seed=3)
     c = mission.run(FixedPlan(0.0), seed=0, scenario_seed=4)
@@ -277,7 +277,7 @@ def test_shot_down_by_a_threat_on_the_path():
     # UAV0 flies along y = 0 from x = -9000; the threat sits at (100, 0) with r = 3000, so contact is at
     # x = -2900: (9000 - 2900) / 200 = 30.5 s, inside the step from 30 to 31.
     sc = _line_scenario(aircraft("t", 100, 0, 90, 0, 3000))
-    res = UavOnlinePathProblem(sc, max_time_s=100).run(FixedPlan(0.0))
+    res = UavOnlinePathProblem(sc, planning=PAPER_MODEL, max_time_s=100).run(FixedPlan(0.0))
     assert res.outcome == "shot_down"
     assert res.terminal_time_s == pytest.approx(30.5, abs=1e-9)
     assert rows_of(res, "uav0")[-1, 0] == 31.0
@@ -287,7 +287,7 @@ def test_shot_down_by_a_threat_on_the_path():
 def test_shot_down_first_contact_off_axis():
     # Threat at (0, 2000), r = 3000: first contact where x^2 + 2000^2 = 3000^2, x = -sqrt(5e6).
     sc = _line_scenario(aircraft("t", 0, 2000, 90, 0, 3000))
-    res = UavOnlinePathProblem(sc, max_time_s=100).run(FixedPlan(0.0))
+    res = UavOnlinePathProblem(sc, planning=PAPER_MODEL, max_time_s=100).run(FixedPlan(0.0))
     assert res.outcome == "shot_down"
     assert res.terminal_time_s == pytest.approx((9000.0 - math.sqrt(5e6)) / 200.0, abs=1e-9)
 
@@ -296,7 +296,7 @@ def test_shot_down_between_whole_seconds():
     # A 1000 m/s threat crosses UAV0's track at t = 0.5 with r = 50: ~510 m apart at t = 0 and t = 1.
     # rel(t) = (200 t - 100, 1000 t - 500) = (t - 0.5)(200, 1000): contact at 0.5 - 50 / |(200, 1000)|.
     sc = _line_scenario(aircraft("t", -8900, 500, -90, 1000, 50))
-    res = UavOnlinePathProblem(sc, max_time_s=100).run(FixedPlan(0.0))
+    res = UavOnlinePathProblem(sc, planning=PAPER_MODEL, max_time_s=100).run(FixedPlan(0.0))
     uav, thr = rows_of(res, "uav0"), rows_of(res, "t")
     assert np.all(np.hypot(*(uav[:, 1:3] - thr[:, 1:3]).T) > 500.0)
     assert res.outcome == "shot_down"
@@ -310,29 +310,29 @@ def test_success_when_target_within_5000_m():
         target=aircraft("target", 3100, 0, 90, 0, 4000),
         threats=(aircraft("t", 0, -9000, 0, 0, 100),),
     )
-    res = UavOnlinePathProblem(sc, max_time_s=100).run(FixedPlan(0.0))
+    res = UavOnlinePathProblem(sc, planning=PAPER_MODEL, max_time_s=100).run(FixedPlan(0.0))
     assert res.outcome == "success"
     assert res.terminal_time_s == 6.0
     assert res.replans == 6
     # Already within range at t = 0: success before any plan.
     sc0 = Scenario(uav=sc.uav, target=aircraft("target", 1900, 0, 90, 0, 4000), threats=sc.threats)
-    res0 = UavOnlinePathProblem(sc0, max_time_s=100).run(FixedPlan(0.0))
+    res0 = UavOnlinePathProblem(sc0, planning=PAPER_MODEL, max_time_s=100).run(FixedPlan(0.0))
     assert res0.outcome == "success" and res0.terminal_time_s == 0.0 and res0.replans == 0
 
 
 def test_mission_rejects_bad_settings():
     with pytest.raises(ValueError):
-        UavOnlinePathProblem(Scenario.paper(), control_period_s=1.5)
+        UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL, control_period_s=1.5)
     with pytest.raises(ValueError):
-        UavOnlinePathProblem(Scenario.paper(), max_time_s=0)
+        UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL, max_time_s=0)
     with pytest.raises(ValueError):
-        UavOnlinePathProblem(Scenario.paper(), kernel="fortran")
+        UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL, kernel="fortran")
 
 
 def test_numba_and_numpy_kernels_fly_the_same_mission():
     runs = {}
     for kernel in ("numba", "numpy"):
-        mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=5, kernel=kernel)
+        mission = UavOnlinePathProblem(Scenario.paper(), planning=PAPER_MODEL, max_time_s=5, kernel=kernel)
         opt = metaopt.make("iwpa", max_iterations=3, pack_size=20)
         runs[kernel] = mission.run(opt, metaopt.Budget(), seed=1, scenario_seed=2)
     a, b = runs["numba"], runs["numpy"]

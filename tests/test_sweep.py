@@ -191,7 +191,7 @@ def test_reference_lower_bound_in_plans_csv(tmp_path: Path) -> None:
     import csv
 
     out = tmp_path / "run"
-    proc = run(["+optimizer=iwpa", "reference.lower_bound=true", "problem.max_time_s=2",
+    proc = run(["+optimizer=iwpa", "reference.lower_bound=true", "problem=paper_literal", "problem.max_time_s=2",
                 "optimizer.pack_size=30", "budget.max_iterations=20", f"hydra.run.dir={out}"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     rows = list(csv.DictReader((out / "plans.csv").open()))

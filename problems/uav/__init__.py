@@ -5,7 +5,7 @@
 - :class:`UavOnlinePathProblem`: the receding-horizon mission (SPEC section 6).
 """
 
-from problems.uav.mission import MissionResult, PlanRecord, UavOnlinePathProblem
+from problems.uav.mission import PAPER_MODEL, MissionResult, PlanningModel, PlanRecord, UavOnlinePathProblem
 from problems.uav.planning import EqualStepProblem, Evaluation
 from problems.uav.scenario import Aircraft, Scenario
 
@@ -14,7 +14,9 @@ __all__ = [
     "EqualStepProblem",
     "Evaluation",
     "MissionResult",
+    "PAPER_MODEL",
     "PlanRecord",
+    "PlanningModel",
     "Scenario",
     "UavOnlinePathProblem",
 ]

@@ -46,6 +46,9 @@ class _Optimizer(Protocol):
 class PlanningModel:
     """How each plan sees the world (SPEC section 10); every field is a ``problem.`` key of the app.
 
+    The defaults are the model that measured best on the tuning seeds (docs/results.md says which seeds
+    and what it measured); :data:`PAPER_MODEL` is the paper's.
+
     threat_model : ``static`` (the paper), ``predicted`` or ``robust`` (see :mod:`problems.uav.models`).
     target_model : ``current`` (the paper: aim at the target) or ``predicted`` (aim where it can first be
         had in range; the current position when it flies away too fast for that).
@@ -62,16 +65,16 @@ class PlanningModel:
         point (for optimizers that take one; see ``metaopt.Optimizer.minimize``).
     """
 
-    threat_model: str = "static"
-    target_model: str = "current"
-    horizon_m: float | None = None
+    threat_model: str = "robust"
+    target_model: str = "predicted"
+    horizon_m: float | None = 8000.0
     encoding: str = "equal_step"
     heading_step_m: float = 1000.0
-    fallback: str = "none"
-    fallback_horizon_s: float = 10.0
+    fallback: str = "evasive"
+    fallback_horizon_s: float = 5.0
     fallback_threat_model: str | None = None
     threat_margin_m: float = 0.0
-    robust_horizon_s: float | None = None
+    robust_horizon_s: float | None = 10.0
     warm_start: bool = False
 
     def __post_init__(self) -> None:
@@ -105,8 +108,10 @@ def _real(x: Any) -> bool:
         and not math.isnan(x)
 
 
-# The paper's planning model exactly (problem=paper_literal).
-PAPER_MODEL = PlanningModel()
+# The paper's planning model exactly (problem=paper_literal): threats held still, the target's current
+# position, all the way to it, in equal steps, flown as planned.
+PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None, fallback="none",
+                            fallback_horizon_s=10.0, robust_horizon_s=None)
 
 
 @dataclass
@@ -201,8 +206,9 @@ class UavOnlinePathProblem:
         scenario's time step.
     max_time_s : the mission times out when it has not succeeded by then (a multiple of the step).
     n_points : the dimension of each plan (stations or turns).
-    planning : the planning model (default: the paper's, :data:`PAPER_MODEL`); its fields may also be
-        given one by one as keywords (``threat_model="robust"``), as the app does.
+    planning : the planning model (default: ``PlanningModel()``, the one that measured best; the paper's
+        is :data:`PAPER_MODEL`); its fields may also be given one by one as keywords
+        (``threat_model="static"``), as the app does, and then replace the model's.
     **problem_options : passed to every plan problem (yaw unit, start-heading constraint, kernel...).
     """
 
@@ -232,7 +238,7 @@ class UavOnlinePathProblem:
         self.n_points = int(n_points)
         names = {f.name for f in fields(PlanningModel)}
         chosen = {k: problem_options.pop(k) for k in list(problem_options) if k in names}
-        self.planning = replace(planning or PAPER_MODEL, **chosen)
+        self.planning = replace(planning or PlanningModel(), **chosen)
         self.threat_margin_m = self.planning.threat_margin_m
         self.problem_options = dict(problem_options)
         self.max_turn_deg = float(self.problem_options.get("max_turn_deg", 30.0))
