@@ -178,7 +178,7 @@ def _machine() -> dict[str, str]:
 
 def _meta(seed: int, problem: str, res: CeilingResult, key: dict[str, Any]) -> dict[str, Any]:
     return {
-        "optimizer": "ceiling", "seed": None, "scenario_seed": int(seed), "problem": problem,
+        "optimizer": "ceiling", "seed": int(seed), "scenario_seed": int(seed), "problem": problem,
         "found": bool(res.found), "ceiling_time_s": res.time_s,
         "ceiling": {**res.thoroughness(), "search_settings": key}, "machine": _machine(),
     }

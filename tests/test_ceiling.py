@@ -284,7 +284,7 @@ def test_cli_writes_a_mission_run_per_seed_and_a_summary(tmp_path, capsys):
     for seed in (0, 6):
         d = out / f"seed_{seed}"
         result = json.loads((d / "result.json").read_text())
-        assert result["optimizer"] == "ceiling" and result["scenario_seed"] == seed and result["seed"] is None
+        assert result["optimizer"] == "ceiling" and result["scenario_seed"] == seed and result["seed"] == seed
         assert result["outcome"] == "success" and result["found"] is True
         assert result["terminal_time_s"] == result["ceiling_time_s"]
         assert result["ceiling"]["settings"]["cell_m"] == 200.0 and result["ceiling"]["states_explored"] > 0

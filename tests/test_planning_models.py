@@ -346,17 +346,14 @@ def test_path_violation_of_a_clear_and_a_blocked_path():
 # ---------------------------------------------------------------- the robust guarantee
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(data=st.data(), t0=st.integers(0, 40), encoding=st.sampled_from(["equal_step", "heading"]))
-def test_a_robust_feasible_plan_cannot_be_hit(data, t0, encoding):
-    """Random instances, random plans kept where robust-feasible, random admissible enemies: UAV0 flying
-    the plan is never hit during the control period flown, nor anywhere along the plan (the model's
-    bound holds for the whole plan when its growth is not capped)."""
-    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+def _hit_after_a_feasible_plan(rng, t0, encoding, model):
+    """A random instance, a random plan feasible under ``model`` and random admissible enemies: whether
+    UAV0 flying the plan is hit anywhere along it (None when the instance has no feasible random plan)."""
     uav = rng.uniform(-8000, 8000, 2)
     heading = float(rng.uniform(-180, 180))
     aim = rng.uniform(-9000, 9000, 2)
-    assume(np.hypot(*(aim - uav)) > 5000)
+    if np.hypot(*(aim - uav)) <= 5000:
+        return None
     n_thr = int(rng.integers(1, 4))
     pos = rng.uniform(-9500, 9500, (n_thr, 2))
     speed = rng.uniform(100, 300, n_thr)
@@ -365,7 +362,7 @@ def test_a_robust_feasible_plan_cannot_be_hit(data, t0, encoding):
     radius = rng.uniform(500, 2500, n_thr)
     rule = EnemyTurnRule.at(float(t0), 10.0, 30.0, HW)
     end = plan_end(uav, aim, 6000.0)
-    kw = {"threat_velocities_m_s": vel, "threat_model": "robust", "enemy_turns": rule, "kernel": "numpy"}
+    kw = {"threat_velocities_m_s": vel, "threat_model": model, "enemy_turns": rule, "kernel": "numpy"}
     threats = np.column_stack([pos, radius])
     if encoding == "heading":
         p = HeadingProblem(uav, end, heading, threats, 6, step_m=600.0, **kw)
@@ -373,20 +370,41 @@ def test_a_robust_feasible_plan_cannot_be_hit(data, t0, encoding):
         p = EqualStepProblem(uav, end, heading, threats, 9, **kw)
     Y = p.lower + rng.random((400, p.dim)) * (p.upper - p.lower)
     ok = Y[p.evaluate(Y).feasible]
-    assume(len(ok) > 0)
+    if len(ok) == 0:
+        return None
+    # the constrained part of the path (the heading encoding's last leg is not)
     path = p.waypoints(ok[:1])[0][: p.dim + (1 if encoding == "heading" else 2)]
     seg = np.hypot(*np.diff(path, axis=0).T)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
-    times = arc / 200.0
+    times = np.concatenate([[0.0], np.cumsum(seg)]) / 200.0
     uav_track = Track(times, path)
     turns = rng.uniform(-30, 30, (n_thr, 40))
     for j in range(n_thr):
         # the enemy's true motion, sampled densely enough to be piecewise linear between samples
         ts = np.union1d(times, np.arange(0.0, times[-1] + 1e-9, 0.25))
-        future = _enemy_future(pos[j], vel[j], rule, turns[j], ts)
-        enemy = Track(ts, future)
-        d, contact = closest_approach(uav_track, enemy, radius[j])
-        assert contact is None, (d, radius[j])
+        enemy = Track(ts, _enemy_future(pos[j], vel[j], rule, turns[j], ts))
+        if closest_approach(uav_track, enemy, radius[j])[1] is not None:
+            return True
+    return False
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(data=st.data(), t0=st.integers(0, 40), encoding=st.sampled_from(["equal_step", "heading"]))
+def test_a_robust_feasible_plan_cannot_be_hit(data, t0, encoding):
+    """Random instances, random plans kept where robust-feasible, random admissible enemies: UAV0 flying
+    the plan is never hit during the control period flown, nor anywhere along the plan (the model's
+    bound holds for the whole plan when its growth is not capped)."""
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    hit = _hit_after_a_feasible_plan(rng, t0, encoding, "robust")
+    assume(hit is not None)
+    assert not hit
+
+
+def test_a_predicted_feasible_plan_can_be_hit():
+    """The same check as above fails without the robust margin: the bound is what makes it hold."""
+    rng = np.random.default_rng(2024)
+    outcomes = [_hit_after_a_feasible_plan(rng, int(rng.integers(0, 40)), enc, "predicted")
+                for _ in range(60) for enc in ("equal_step", "heading")]
+    assert sum(o is True for o in outcomes) >= 1 and sum(o is False for o in outcomes) >= 1
 
 
 def test_fly_path_replays_a_heading_sequence_exactly():
