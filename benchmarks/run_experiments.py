@@ -195,7 +195,10 @@ def outcome_table(df: pd.DataFrame) -> list[str]:
             f"{med_iqr(g[g.success == 1].terminal_time_s)} | {g.max_turn_deg.max():.1f} | "
             f"{int(g.turn_violations.sum())} | {med_iqr(g.max_plan_deviation_m)} | "
             f"{np.median(g.replan_seconds_median):.3f} |")
-    return [*lines, ""]
+    return [*lines, "", "Plan departure: the largest distance, over the mission, between UAV0 and the path "
+            "it was following, one second after the replan (each plan starts at UAV0, so it cannot exceed "
+            "one second of flight, 200 m); it is large when a plan's first leg asks for more than the turn "
+            "limit, as infeasible plans do, and the aircraft turns 30 degrees instead.", ""]
 
 
 def power_section(df: pd.DataFrame, a: str, b: str) -> list[str]:
@@ -239,14 +242,15 @@ def paired_tests(df: pd.DataFrame, pairs: list[tuple[str, str]]) -> list[str]:
         ta = ga.time_to_success_s.loc[seeds].to_numpy(dtype=float)
         tb = gb.time_to_success_s.loc[seeds].to_numpy(dtype=float)
         w = wilcoxon_paired(ta, tb)
-        ca = _t0(ga.loc[seeds])
-        cb = _t0(gb.loc[seeds])
-        w0 = wilcoxon_paired(ca, cb)
+        # under different planning models the plans at t = 0 minimise different objectives
+        same = set(ga.problem) == set(gb.problem)
+        w0 = wilcoxon_paired(_t0(ga.loc[seeds]), _t0(gb.loc[seeds])) if same else None
         rows.append((a, b, len(seeds), m, w, w0))
     if not rows:
         return []
-    adj = [holm([r[3].pvalue for r in rows]), holm([r[4].pvalue for r in rows]),
-           holm([r[5].pvalue for r in rows])]
+    t0 = [i for i, r in enumerate(rows) if r[5] is not None]
+    adj0 = dict(zip(t0, holm([rows[i][5].pvalue for i in t0]), strict=True)) if t0 else {}
+    adj = [holm([r[3].pvalue for r in rows]), holm([r[4].pvalue for r in rows])]
     lines = ["| A | B | pairs | success A / B | McNemar p (Holm) | b / c | time to success: Wilcoxon p "
              "(Holm), "
              "effect r | t = 0 plan objective: Wilcoxon p (Holm), effect r |",
@@ -255,14 +259,14 @@ def paired_tests(df: pd.DataFrame, pairs: list[tuple[str, str]]) -> list[str]:
         lines.append(f"| {a} | {b} | {n} | {m.rate_a:.2f} / {m.rate_b:.2f} | {_p(m.pvalue)} "
                      f"({_p(adj[0][i])}) "
                      f"| {m.b} / {m.c} | {_p(w.pvalue)} ({_p(adj[1][i])}), {w.effect:+.2f} | "
-                     f"{_p(w0.pvalue)} ({_p(adj[2][i])}), {w0.effect:+.2f} |")
+                     + (f"{_p(w0.pvalue)} ({_p(adj0[i])}), {w0.effect:+.2f} |" if w0 is not None else
+                        "n/a (different planning models) |"))
     lines += ["", "Time to success counts a shot-down or timed-out mission as worst (+inf, handled "
                   "exactly by "
               "the rank test); the t = 0 objective counts an infeasible plan as worst. Effect r: "
               "matched-pairs "
-              "rank-biserial correlation of A - B (negative: A lower, i.e. better). b / c: pairs where "
-              "only A "
-              "/ only B succeeded.", ""]
+              "rank-biserial correlation of A - B (negative: A lower, i.e. better); n/a when no pair "
+              "differs. b / c: pairs where only A / only B succeeded.", ""]
     return lines
 
 
@@ -439,18 +443,30 @@ def write_section(part: str, body: list[str]) -> None:
     print(f"wrote the {part} part of docs/results.md")
 
 
-def header(minutes: float, commands: list[str]) -> list[str]:
+def header(minutes: float, commands: list[str], job_minutes: float) -> list[str]:
     commit = git("rev-parse", "--short", "HEAD")
     dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
     return [f"- commit: `{commit}`{' (with uncommitted changes)' if dirty else ''}; machine: "
             f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python "
             f"{platform.python_version()}; date: {date.today().isoformat()}",
-            f"- `python benchmarks/run_experiments.py` took {minutes:.1f} minutes for this part (jobs two "
-            f"at a "
-            "time through hydra/launcher=parallel, so wall times per replan include that contention)",
-            f"- scenario seeds: reported on {REPORT_SEEDS[0]}-{REPORT_SEEDS[1] - 1} (planning) or as stated; "
-            f"the planning model was tuned on {TUNING_SEEDS}; the two sets are disjoint",
+            f"- time: the jobs of this part (each mission's wall time, and the ceiling's search time, "
+            f"summed; process start-up not counted) add up to {job_minutes:.1f} minutes of one core; they "
+            f"run two at a time through hydra/launcher=parallel, so wall times per replan include that "
+            f"contention. This invocation of `python benchmarks/run_experiments.py` took {minutes:.1f} "
+            "minutes; jobs that an earlier, interrupted invocation had finished are resumed, not rerun, so "
+            "that figure alone can understate a run from nothing",
+            f"- scenario seeds: as stated in each section, all within {REPORT_SEEDS[0]}-"
+            f"{REPORT_SEEDS[1] - 1}; the planning model was tuned on {TUNING_SEEDS}; the two sets are "
+            "disjoint",
             "- commands:", "", "```bash", *commands, "```", ""]
+
+
+def job_minutes(frames: list[pd.DataFrame], ceiling_summary: Path | None = None) -> float:
+    """One core's minutes spent by the jobs behind ``frames`` (and the ceiling's searches)."""
+    seconds = sum(float(np.nansum(f["mission_wall_s"].to_numpy(float))) for f in frames)
+    if ceiling_summary is not None and ceiling_summary.exists():
+        seconds += float(pd.read_csv(ceiling_summary)["search_seconds"].sum())
+    return seconds / 60
 
 
 def run_study(launcher: str) -> None:
@@ -475,8 +491,9 @@ def run_study(launcher: str) -> None:
     nevergrad_s = _nevergrad_replan_seconds()
     minutes = (time.perf_counter() - started) / 60
     found = int(ceiling.success.sum())
+    spent = job_minutes([t1, bud, dl], ROOT / "sweeps" / "ceiling" / "summary.csv")
     body = ["## The study: how close to the best possible, and are the differences real?", "",
-            *header(minutes, commands),
+            *header(minutes, commands, spent),
             "### The clairvoyant ceiling", "",
             f"The ceiling (docs/ceiling.md) knows the enemies' future and searches UAV0's flyable "
             f"controls for "
@@ -501,11 +518,12 @@ def run_study(launcher: str) -> None:
             f"`nevergrad` is not among the mission arms: with its default NGOpt, one replan at 20 000 "
             f"evaluations "
             f"took {nevergrad_s:.1f} s on this machine (nevergrad's own work per point), so a hundred "
-            f"missions "
-            "would take days; it is compared with nevergrad itself on benchmark functions in "
-            "[Baselines](baselines.md). `cmaes` runs with 50 points per generation (see "
-            "conf/experiment/study_cmaes.yaml). `convex` flies only the paper's static model "
-            "(docs/convex.md).", "",
+            f"missions of about 45 replans would take about {nevergrad_s * 45 * 100 / 3600:.0f} hours of one "
+            "core; it is compared with nevergrad itself on benchmark functions in "
+            "[Baselines](baselines.md). `cmaes` runs with "
+            f"{_cmaes_population(bud)} points per generation on {int((bud.optimizer == 'cmaes').sum())} "
+            "seeds (conf/experiment/study_cmaes.yaml; fewer seeds for time). `convex` flies only the "
+            "paper's static model (docs/convex.md).", "",
             "Full report: [study_budget](results/study_budget/report.md).", "",
             *figure("study_budget", "success_rate.png", "success rate per arm with its Wilson 95 % interval"),
             "### Every optimizer with the same deadline per replan (0.02 s, default planning model)", "",
@@ -517,6 +535,12 @@ def run_study(launcher: str) -> None:
             "### What the paper claimed, tested", "", *claims(t1)]
     shutil.copy(ROOT / "sweeps" / "ceiling" / "summary.md", RESULTS / "ceiling_summary.md")
     write_section("study", body)
+
+
+def _cmaes_population(df: pd.DataFrame) -> str:
+    col = "optimizer_params_population_size"
+    values = df.loc[df.optimizer == "cmaes", col].dropna().unique() if col in df else []
+    return ", ".join(f"{int(v)}" for v in values) or "its default number of"
 
 
 def _nevergrad_replan_seconds() -> float:
@@ -540,7 +564,7 @@ def run_planning(launcher: str) -> None:
     hz = load(["sweeps/planning_horizon"])
     seeds = f"{int(df.scenario_seed.min())}-{int(df.scenario_seed.max())}"
     body = ["## Planning models (issue 9): which factor makes missions survive", "",
-            *header(minutes, commands),
+            *header(minutes, commands, job_minutes([df, hz])),
             f"Scenario seeds {seeds} ({df.scenario_seed.nunique()} seeds per cell); IWPA at Table 1 and "
             f"DE at its "
             "defaults; every cell flies the other settings of `problem=paper` (robust disks grow for 10 s, "
