@@ -1,16 +1,20 @@
 """Run the study, report it, and write docs/results.md from the reports.
 
-    python benchmarks/run_experiments.py [--only study,planning] [--launcher parallel]
+    python benchmarks/run_experiments.py [--only study,planning] [--launcher parallel] [--no-sweeps]
 
-Parts (``--only``; the default ``study`` is the one meant to take at most 45 minutes on two cores):
+Parts (``--only``; the default ``study`` takes about an hour on two cores, over the 45 minutes it was
+meant to: the page states the job time it took):
 
 - ``study`` (issue 10): the clairvoyant ceiling and the sweeps ``study_table1`` (WPA and IWPA at Table 1
   under the default planning model and the paper's), ``study_budget`` and ``study_cmaes`` (every
   optimizer at 20 000 evaluations per replan) and ``study_deadline`` (every optimizer with the same
   0.02 s deadline per replan), all on the report seeds 1000-1099; then the regret against the ceiling,
   the power of the comparisons, and the paper's claims tested;
-- ``planning`` (issue 9): the planning model's factors, ``planning`` and ``planning_horizon`` on seeds
-  1000-1049 (over an hour on two cores).
+- ``planning`` (issue 9): the planning model's factors, ``planning`` (IWPA) and ``planning_de`` (DE),
+  then ``planning_horizon_de`` and ``planning_horizon``, on seeds 1000-1049 (well over an hour on two
+  cores).
+
+``--no-sweeps`` writes the pages from the sweeps as they stand, launching nothing.
 
 Each sweep is ``python -m metaopt -m +experiment=NAME`` into ``sweeps/NAME`` with ``resume=true``, so an
 interrupted run picks up where it stopped; each report is ``python -m metaopt.report`` into
@@ -41,7 +45,7 @@ REPORT_SEEDS = (1000, 1100)
 TUNING_SEEDS = "100-149"
 PARTS = {
     "study": ["study_table1", "study_budget", "study_cmaes", "study_deadline"],
-    "planning": ["planning", "planning_horizon"],
+    "planning": ["planning", "planning_de", "planning_horizon_de", "planning_horizon"],
 }
 BEGIN, END = "<!-- BEGIN GENERATED: {} -->", "<!-- END GENERATED: {} -->"
 
@@ -55,10 +59,11 @@ def git(*args: str) -> str:
     return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
 
-def sweep(name: str, launcher: str) -> str:
+def sweep(name: str, launcher: str, run: bool = True) -> str:
     args = [sys.executable, "-m", "metaopt", "-m", f"+experiment={name}", f"hydra/launcher={launcher}",
             f"hydra.sweep.dir=sweeps/{name}", "resume=true"]
-    sh(args)
+    if run:
+        sh(args)
     return " ".join(["python", *args[1:]])
 
 
@@ -184,21 +189,42 @@ def regret_table(df: pd.DataFrame, ceiling: pd.DataFrame) -> list[str]:
 
 def outcome_table(df: pd.DataFrame) -> list[str]:
     lines = ["| arm | success | shot down | timeout | shot down with every plan robust-feasible | "
+             "shot down: last replans in a row with no robust-feasible plan, median [IQR] | "
              "time to success (s), median [IQR] | max heading change per second (deg) | "
              "turn-limit violations | plan departure, max (m), median [IQR] | replan wall (s), median |",
-             "|---|---:|---:|---:|---:|---|---:|---:|---|---:|"]
+             "|---|---:|---:|---:|---:|---|---|---:|---:|---|---:|"]
     for label, g in df.groupby("label", sort=False):
         count = {o: int((g.outcome == o).sum()) for o in ("success", "shot_down", "timeout")}
-        clean = int(((g.outcome == "shot_down") & (g.robust_feasible_plans == g.replans)).sum())
+        shot = g[g.outcome == "shot_down"]
+        clean = int((shot.robust_feasible_plans == shot.replans).sum())
+        cornered = [_trailing_infeasible(_job_dir(row)) for _, row in shot.iterrows()]
         lines.append(
             f"| {label} | {count['success']} | {count['shot_down']} | {count['timeout']} | {clean} | "
-            f"{med_iqr(g[g.success == 1].terminal_time_s)} | {g.max_turn_deg.max():.1f} | "
+            f"{med_iqr(cornered)} | {med_iqr(g[g.success == 1].terminal_time_s)} | "
+            f"{g.max_turn_deg.max():.1f} | "
             f"{int(g.turn_violations.sum())} | {med_iqr(g.max_plan_deviation_m)} | "
             f"{np.median(g.replan_seconds_median):.3f} |")
     return [*lines, "", "Plan departure: the largest distance, over the mission, between UAV0 and the path "
             "it was following, one second after the replan (each plan starts at UAV0, so it cannot exceed "
             "one second of flight, 200 m); it is large when a plan's first leg asks for more than the turn "
-            "limit, as infeasible plans do, and the aircraft turns 30 degrees instead.", ""]
+            "limit, as infeasible plans do, and the aircraft turns 30 degrees instead. `Last replans in a "
+            "row` counts, for the missions shot down, how many replans before the hit in a row found no plan "
+            "feasible under the robust threat model (plans.csv `robust_feasible`): UAV0 was then flying the "
+            "least violating of the plan and the evasive manoeuvres.", ""]
+
+
+def _job_dir(row: pd.Series) -> Path:
+    sweep_dir = Path(str(row["sweep"]))
+    return (sweep_dir if sweep_dir.is_absolute() else ROOT / sweep_dir) / str(row["job"])
+
+
+def _trailing_infeasible(job_dir: Path) -> float:
+    """Replans in a row, up to the last one, whose plan was not feasible under the robust model."""
+    from metaopt import run_files
+
+    per = run_files.read_plans(job_dir / "plans.csv").groupby("t")["robust_feasible"].first()
+    ok = per.to_numpy(bool)[::-1]
+    return float(np.argmax(ok)) if ok.any() else float(ok.size)
 
 
 def power_section(df: pd.DataFrame, a: str, b: str) -> list[str]:
@@ -469,15 +495,16 @@ def job_minutes(frames: list[pd.DataFrame], ceiling_summary: Path | None = None)
     return seconds / 60
 
 
-def run_study(launcher: str) -> None:
+def run_study(launcher: str, run: bool = True) -> None:
     started = time.perf_counter()
     commands = []
     ceiling_cmd = [sys.executable, "-m", "metaopt.ceiling", "--scenario-seeds",
                    f"{REPORT_SEEDS[0]}-{REPORT_SEEDS[1] - 1}", "--out", "sweeps/ceiling"]
-    sh(ceiling_cmd)
+    if run:
+        sh(ceiling_cmd)
     commands.append(" ".join(["python", *ceiling_cmd[1:]]))
     for name in PARTS["study"]:
-        commands.append(sweep(name, launcher))
+        commands.append(sweep(name, launcher, run))
     commands.append(report("study_table1", ["sweeps/study_table1", "sweeps/ceiling"], "optimizer,problem"))
     commands.append(report("study_budget", ["sweeps/study_budget", "sweeps/study_cmaes", "sweeps/ceiling"],
                            "optimizer"))
@@ -502,7 +529,8 @@ def run_study(launcher: str) -> None:
             "win is \"not found\", not proven impossible. Its time to success: "
             f"{med_iqr(ceiling[ceiling.success == 1].terminal_time_s)} s (median [IQR]). Its thoroughness "
             f"per "
-            "seed (resolution, states explored, time): [summary](results/ceiling_summary.md).", "",
+            "seed (resolution, states explored, time): [summary](results/ceiling_summary.md). "
+            f"{_ceiling_effort(ROOT / 'sweeps' / 'ceiling' / 'summary.csv')}", "",
             "### WPA and IWPA at Table 1, under the default planning model and the paper's", "",
             *outcome_table(t1), "Regret against the ceiling:", "", *regret_table(t1, ceiling),
             *paired_tests(t1, [("iwpa (paper)", "wpa (paper)"), ("iwpa (paper_literal)", "wpa "
@@ -537,6 +565,16 @@ def run_study(launcher: str) -> None:
     write_section("study", body)
 
 
+def _ceiling_effort(summary: Path) -> str:
+    s = pd.read_csv(summary)
+    t = s["search_seconds"].to_numpy(float)
+    slow = ", ".join(map(str, s.loc[t > 60.0, "scenario_seed"]))
+    at_bound = int((s["proven_earliest"] == "yes").sum())
+    return (f"Search time per seed: median {np.median(t):.2f} s, max {t.max():.1f} s, "
+            f"{int((t > 60.0).sum())} seed(s) above the 60 s target{f' ({slow})' if slow else ''}; "
+            f"{at_bound} seeds were won at their lower bound, i.e. at the earliest time possible.")
+
+
 def _cmaes_population(df: pd.DataFrame) -> str:
     col = "optimizer_params_population_size"
     values = df.loc[df.optimizer == "cmaes", col].dropna().unique() if col in df else []
@@ -554,26 +592,33 @@ def _nevergrad_replan_seconds() -> float:
     return time.perf_counter() - t0
 
 
-def run_planning(launcher: str) -> None:
+def run_planning(launcher: str, run: bool = True) -> None:
     started = time.perf_counter()
-    commands = [sweep(name, launcher) for name in PARTS["planning"]]
-    commands.append(report("planning", ["sweeps/planning"]))
-    commands.append(report("planning_horizon", ["sweeps/planning_horizon"]))
+    commands = [sweep(name, launcher, run) for name in PARTS["planning"]]
+    commands.append(report("planning", ["sweeps/planning", "sweeps/planning_de"]))
+    commands.append(report("planning_horizon", ["sweeps/planning_horizon", "sweeps/planning_horizon_de"]))
     minutes = (time.perf_counter() - started) / 60
-    df = load(["sweeps/planning"])
-    hz = load(["sweeps/planning_horizon"])
+    df = load(["sweeps/planning", "sweeps/planning_de"])
+    hz_only = load(["sweeps/planning_horizon", "sweeps/planning_horizon_de"])
+    # the default horizon is the planning sweeps' cell with problem=paper's other settings (same jobs)
+    default = df[(df.planning_encoding == "equal_step") & (df.planning_threat_model == "robust")
+                 & (df.planning_target_model == "predicted")]
+    hz = pd.concat([hz_only, default], ignore_index=True)
     seeds = f"{int(df.scenario_seed.min())}-{int(df.scenario_seed.max())}"
     body = ["## Planning models (issue 9): which factor makes missions survive", "",
-            *header(minutes, commands, job_minutes([df, hz])),
-            f"Scenario seeds {seeds} ({df.scenario_seed.nunique()} seeds per cell); IWPA at Table 1 and "
-            f"DE at its "
-            "defaults; every cell flies the other settings of `problem=paper` (robust disks grow for 10 s, "
+            *header(minutes, commands, job_minutes([df, hz_only])),
+            f"Scenario seeds {seeds} ({df.scenario_seed.nunique()} seeds per cell); IWPA at Table 1 (no "
+            "evaluation cap) and DE at 20 000 evaluations per replan (as in the study's equal-budget "
+            "arms); every cell flies the other settings of `problem=paper` (robust disks grow for 10 s, "
             "evasive fallback over 5 s, 8 km horizon). UAV0's heading changes by at most 30 degrees a second "
             "in every cell (turn-limit violations are flown seconds above it); the plan departure is how "
-            "far the flown track strayed from the path it followed.", "",
-            *planning_tables(df), "### The planning horizon", "", *planning_tables(hz),
+            "far the flown track strayed from the path it followed. The cell `equal_step, robust, "
+            "predicted` is `problem=paper` itself.", "",
+            *planning_tables(df), "### The planning horizon", "",
+            "The 8000 m rows are the cell `equal_step, robust, predicted` above (the same jobs).", "",
+            *planning_tables(hz),
             "Full reports: [planning](results/planning/report.md), "
-            "[planning_horizon](results/planning_horizon/report.md).", ""]
+            "[planning_horizon](results/planning_horizon/report.md) (without its 8000 m rows).", ""]
     write_section("planning", body)
 
 
@@ -581,15 +626,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="study", help="comma-separated parts: study, planning")
     ap.add_argument("--launcher", default="parallel")
+    ap.add_argument("--no-sweeps", action="store_true",
+                    help="report the sweeps as they are, without launching them (resume them first)")
     args = ap.parse_args()
     parts = [p for p in args.only.split(",") if p]
     unknown = [p for p in parts if p not in PARTS]
     if unknown:
         sys.exit(f"run_experiments: error: unknown part {unknown[0]!r}; allowed: {', '.join(PARTS)}")
     if "study" in parts:
-        run_study(args.launcher)
+        run_study(args.launcher, not args.no_sweeps)
     if "planning" in parts:
-        run_planning(args.launcher)
+        run_planning(args.launcher, not args.no_sweeps)
 
 
 if __name__ == "__main__":
