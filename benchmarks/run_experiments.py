@@ -426,13 +426,14 @@ def planning_tables(df: pd.DataFrame) -> list[str]:
     keys = ["optimizer", "planning_encoding", "planning_threat_model", "planning_target_model",
             "planning_horizon_m"]
     df = df.copy()
+    # sorted as numbers, null (all the way) last
     df["planning_horizon_m"] = df["planning_horizon_m"].map(
-        lambda h: "null" if h is None or h != h else f"{h:g}")
+        lambda h: math.inf if h is None or h != h else float(h))
     lines = ["| optimizer | encoding | threat model | target model | horizon (m) | success [Wilson 95 %] | "
              "time to success (s), median [IQR] | plan departure max (m), median | turn-limit violations | "
              "replan wall (s), median |", "|---|---|---|---|---|---|---|---:|---:|---:|"]
     for cell, g in df.groupby(keys, sort=True):
-        lines.append(f"| {' | '.join(str(c) for c in cell)} | {wilson(int(g.success.sum()), len(g))} | "
+        lines.append(f"| {' | '.join(_level(c) for c in cell)} | {wilson(int(g.success.sum()), len(g))} | "
                      f"{med_iqr(g[g.success == 1].terminal_time_s)} | "
                      f"{np.median(g.max_plan_deviation_m):.0f} | "
                      f"{int(g.turn_violations.sum())} | {np.median(g.replan_seconds_median):.3f} |")
@@ -446,10 +447,16 @@ def planning_tables(df: pd.DataFrame) -> list[str]:
             if go[key].nunique() < 2:
                 continue
             for level, g in go.groupby(key):
-                lines.append(f"| {opt} | {key.removeprefix('planning_')} | {level} | "
+                lines.append(f"| {opt} | {key.removeprefix('planning_')} | {_level(level)} | "
                              f"{wilson(int(g.success.sum()), len(g))} | "
                              f"{med_iqr(g[g.success == 1].terminal_time_s)} |")
     return [*lines, ""]
+
+
+def _level(value: Any) -> str:
+    if isinstance(value, float):
+        return "null" if math.isinf(value) else f"{value:g}"
+    return str(value)
 
 
 # ------------------------------------------------------------------------------------------------- main
@@ -469,18 +476,23 @@ def write_section(part: str, body: list[str]) -> None:
     print(f"wrote the {part} part of docs/results.md")
 
 
-def header(minutes: float, commands: list[str], job_minutes: float) -> list[str]:
+def header(minutes: float, commands: list[str], job_minutes: float, ceiling: bool = False,
+           run: bool = True) -> list[str]:
+    ceiling_note = " and the ceiling's search time" if ceiling else ""
+    invocation = (f"This invocation of `python benchmarks/run_experiments.py` took {minutes:.1f} minutes; "
+                  "jobs that an earlier, interrupted invocation had finished are resumed, not rerun, so "
+                  "that figure alone can understate a run from nothing" if run else
+                  f"This page was written with `--no-sweeps` from the finished sweeps ({minutes:.1f} "
+                  "minutes of reporting)")
     commit = git("rev-parse", "--short", "HEAD")
     dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
     return [f"- commit: `{commit}`{' (with uncommitted changes)' if dirty else ''}; machine: "
             f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python "
             f"{platform.python_version()}; date: {date.today().isoformat()}",
-            f"- time: the jobs of this part (each mission's wall time, and the ceiling's search time, "
-            f"summed; process start-up not counted) add up to {job_minutes:.1f} minutes of one core; they "
+            f"- time: the jobs of this part (each mission's wall time{ceiling_note}, summed; process "
+            f"start-up not counted) add up to {job_minutes:.1f} minutes of one core; they "
             f"run two at a time through hydra/launcher=parallel, so wall times per replan include that "
-            f"contention. This invocation of `python benchmarks/run_experiments.py` took {minutes:.1f} "
-            "minutes; jobs that an earlier, interrupted invocation had finished are resumed, not rerun, so "
-            "that figure alone can understate a run from nothing",
+            f"contention. {invocation}",
             f"- scenario seeds: as stated in each section, all within {REPORT_SEEDS[0]}-"
             f"{REPORT_SEEDS[1] - 1}; the planning model was tuned on {TUNING_SEEDS}; the two sets are "
             "disjoint",
@@ -520,7 +532,7 @@ def run_study(launcher: str, run: bool = True) -> None:
     found = int(ceiling.success.sum())
     spent = job_minutes([t1, bud, dl], ROOT / "sweeps" / "ceiling" / "summary.csv")
     body = ["## The study: how close to the best possible, and are the differences real?", "",
-            *header(minutes, commands, spent),
+            *header(minutes, commands, spent, ceiling=True, run=run),
             "### The clairvoyant ceiling", "",
             f"The ceiling (docs/ceiling.md) knows the enemies' future and searches UAV0's flyable "
             f"controls for "
@@ -606,7 +618,7 @@ def run_planning(launcher: str, run: bool = True) -> None:
     hz = pd.concat([hz_only, default], ignore_index=True)
     seeds = f"{int(df.scenario_seed.min())}-{int(df.scenario_seed.max())}"
     body = ["## Planning models (issue 9): which factor makes missions survive", "",
-            *header(minutes, commands, job_minutes([df, hz_only])),
+            *header(minutes, commands, job_minutes([df, hz_only]), run=run),
             f"Scenario seeds {seeds} ({df.scenario_seed.nunique()} seeds per cell); IWPA at Table 1 (no "
             "evaluation cap) and DE at 20 000 evaluations per replan (as in the study's equal-budget "
             "arms); every cell flies the other settings of `problem=paper` (robust disks grow for 10 s, "
