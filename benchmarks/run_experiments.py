@@ -214,6 +214,7 @@ def outcome_table(df: pd.DataFrame) -> list[str]:
 
 
 def _job_dir(row: pd.Series) -> Path:
+    """The job directory of a row of the tidy table."""
     sweep_dir = Path(str(row["sweep"]))
     return (sweep_dir if sweep_dir.is_absolute() else ROOT / sweep_dir) / str(row["job"])
 
@@ -344,12 +345,6 @@ def _convergence_at(job_dir: Path, axis: str, points: list[int]) -> list[float]:
     return out
 
 
-def _job(frame: pd.DataFrame, seed: int) -> Path:
-    """The job directory of the row of ``frame`` (indexed by scenario seed) for ``seed``."""
-    sweep_dir = Path(str(frame.loc[seed, "sweep"]))
-    return (sweep_dir if sweep_dir.is_absolute() else ROOT / sweep_dir) / str(frame.loc[seed, "job"])
-
-
 def claims(df: pd.DataFrame) -> list[str]:
     """The paper's claims, each under the paper's planning model and the default one."""
     from scipy.stats import wilcoxon
@@ -381,8 +376,8 @@ def claims(df: pd.DataFrame) -> list[str]:
                      f"shot down in {wilson(hit, n)}; min clearance {med_iqr(iw.min_threat_clearance_m)} m"))
         # 3. WPA breaks the turn limit (its plans ask for turns above 30 degrees); the flight cannot
         seeds = iw.index.intersection(wp.index)
-        bw = [_plan_turns(_job(wp, s))[0] for s in seeds]
-        bi = [_plan_turns(_job(iw, s))[0] for s in seeds]
+        bw = [_plan_turns(_job_dir(wp.loc[s]))[0] for s in seeds]
+        bi = [_plan_turns(_job_dir(iw.loc[s]))[0] for s in seeds]
         m = mcnemar_exact(np.array(bw, float), np.array(bi, float))
         flown = int(wp.turn_violations.sum() + iw.turn_violations.sum())
         rows.append(("WPA breaks the turn limit (IWPA does not)", model,
@@ -397,8 +392,8 @@ def claims(df: pd.DataFrame) -> list[str]:
         for axis, points in (("iteration", [10, 50, 200]), ("evaluation", [20_000, 50_000, 100_000])):
             cells = []
             better = 0
-            ci_all = np.array([_convergence_at(_job(iw, s), axis, points) for s in seeds])
-            cw_all = np.array([_convergence_at(_job(wp, s), axis, points) for s in seeds])
+            ci_all = np.array([_convergence_at(_job_dir(iw.loc[s]), axis, points) for s in seeds])
+            cw_all = np.array([_convergence_at(_job_dir(wp.loc[s]), axis, points) for s in seeds])
             for i, p in enumerate(points):
                 w = wilcoxon_paired(ci_all[:, i], cw_all[:, i])
                 better += w.defined and w.pvalue < 0.05 and w.effect < 0
