@@ -38,13 +38,13 @@ from typing import Any
 
 import numpy as np
 import scipy
+from metaopt.problems.functions import FUNCTIONS, BenchmarkFunction
 from scipy import stats
 from scipy.optimize import NonlinearConstraint, differential_evolution
 
 import metaopt
 from metaopt import Budget, Ranking
-from problems.catalog import make_static
-from problems.functions import FUNCTIONS, BenchmarkFunction
+from metaopt.catalog import make_static
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "baselines.md"

@@ -23,10 +23,10 @@ from datetime import date
 from pathlib import Path
 
 import numpy as np
+from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.ceiling import CeilingSettings, ceiling, search
 
 from metaopt.ceiling import parse_seeds
-from problems.uav import Scenario, UavOnlinePathProblem
-from problems.uav.ceiling import CeilingSettings, ceiling, search
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "ceiling.md"

@@ -28,11 +28,11 @@ from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
+from metaopt.problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.convex import ConvexReference
 
 import metaopt
-from problems import catalog
-from problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
-from problems.uav.convex import ConvexReference
+from metaopt import catalog
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "convex.md"
 

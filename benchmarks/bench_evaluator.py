@@ -48,10 +48,10 @@ def _per_call_us(fn: Any, calls: int) -> float:
 def measure() -> dict[str, float]:
     """One repeat of every figure on the code importable as ``metaopt`` (this process's sys.path)."""
     import numpy as np
+    from metaopt.problems.functions import BenchmarkFunction
 
     import metaopt
-    from problems import catalog
-    from problems.functions import BenchmarkFunction
+    from metaopt import catalog
 
     sphere = BenchmarkFunction("sphere", DIM)
 

@@ -22,10 +22,10 @@ from datetime import date
 from pathlib import Path
 
 import numpy as np
+from metaopt.problems.uav import Scenario, UavOnlinePathProblem
 
 import metaopt
-from problems import catalog
-from problems.uav import Scenario, UavOnlinePathProblem
+from metaopt import catalog
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "performance.md"
@@ -115,7 +115,7 @@ def compile_time(cold: bool) -> float:
 
     ``cold`` points numba at an empty cache directory, so the kernel is compiled from scratch.
     """
-    code = ("import time; t=time.perf_counter(); from problems import catalog; import numpy as np; "
+    code = ("import time; t=time.perf_counter(); from metaopt import catalog; import numpy as np; "
             "p=catalog.paper_t0(kernel='numba'); p.evaluate(np.zeros((1,p.dim))); "
             "print(time.perf_counter()-t)")
     env = dict(os.environ)

@@ -589,8 +589,9 @@ def _cmaes_population(df: pd.DataFrame) -> str:
 
 
 def _nevergrad_replan_seconds() -> float:
+    from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+
     import metaopt
-    from problems.uav import Scenario, UavOnlinePathProblem
 
     mission = UavOnlinePathProblem(Scenario.paper())
     problem = mission.instance(*mission.initial_state())

@@ -1,1 +1,1 @@
-"""Hydra configuration files of metaopt, shipped as package data (``pkg://conf``)."""
+"""Hydra configuration files of metaopt, shipped as package data (``pkg://metaopt.conf``)."""

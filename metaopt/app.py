@@ -1,8 +1,9 @@
 """The Hydra application behind ``python -m metaopt``: config in, mission files out.
 
 This module knows Hydra and the config layout; it knows nothing of path geometry, which lives in
-:mod:`problems.uav`, nor of file formats, which live in :mod:`metaopt.run_files` (the figures drawn from
-those files: :mod:`metaopt.run_figures`). :func:`build_job` turns a config into objects; from there on,
+:mod:`metaopt.problems.uav`, nor of file formats, which live in :mod:`metaopt.run_files` (the
+figures drawn from those files: :mod:`metaopt.run_figures`). :func:`build_job` turns a config into
+objects; from there on,
 :func:`run_job` sees only those objects.
 """
 
@@ -21,10 +22,10 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 import metaopt
+from metaopt import catalog
 from metaopt.core import Budget, ConfigError, Optimizer
+from metaopt.problems.uav import PlanRecord, UavOnlinePathProblem
 from metaopt.runs import run_meta
-from problems import catalog
-from problems.uav import PlanRecord, UavOnlinePathProblem
 
 log = logging.getLogger("metaopt")
 
@@ -222,7 +223,7 @@ def run_job(job: Job, out_dir: Path) -> dict[str, Any]:
                  job.seed, job.scenario_seed, out_dir)
         reference = None
         if job.reference_lower_bound:
-            from problems.uav.convex import lower_bound_reference
+            from metaopt.problems.uav.convex import lower_bound_reference
 
             reference = lower_bound_reference()
         result = job.mission.run(job.optimizer, job.budget, seed=job.seed,

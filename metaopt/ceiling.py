@@ -4,7 +4,7 @@
     python -m metaopt.ceiling --scenario-seeds 0-99 --out DIR          # 0 to 99, both included
     python -m metaopt.ceiling --scenario-seeds 'range(100)' --out DIR  # Python's range: 0 to 99
 
-For every seed, :func:`problems.uav.ceiling.ceiling` searches for the earliest success knowing the
+For every seed, :func:`metaopt.problems.uav.ceiling.ceiling` searches for the earliest success knowing the
 enemies' future and flies the path through the mission's simulator; ``DIR/seed_<n>/`` receives the
 replayed flight as ``result.json`` and ``trajectory.csv``, in the formats of a mission run (``optimizer``
 is ``ceiling``; ``seed`` is null: the search draws nothing at random), with the search's figures under
@@ -32,8 +32,8 @@ import numpy as np
 
 import metaopt
 from metaopt import run_files
-from problems.uav import Scenario, UavOnlinePathProblem
-from problems.uav.ceiling import CeilingResult, CeilingSettings, ceiling
+from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.ceiling import CeilingResult, CeilingSettings, ceiling
 
 PROG = "metaopt.ceiling"
 SCENARIOS = {"paper": Scenario.paper}

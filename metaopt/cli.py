@@ -24,7 +24,7 @@ from metaopt import sweep
 from metaopt.config import register_configs
 from metaopt.core import ConfigError
 
-CONFIG_MODULE = "conf"
+CONFIG_MODULE = "metaopt.conf"
 sweep.install_job_guard()
 
 

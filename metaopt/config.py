@@ -138,7 +138,8 @@ def _omegaconf_type(annotation: Any) -> Any:
 
 
 def _shipped(group: str) -> set[str]:
-    return {p.name[:-5] for p in (resources.files("conf") / group).iterdir() if p.name.endswith(".yaml")}
+    folder = resources.files("metaopt.conf") / group
+    return {p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml")}
 
 
 # Schema names the problem presets of earlier versions referred to (kept for presets written for them).

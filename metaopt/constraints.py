@@ -1,4 +1,4 @@
-"""The one constraint-handling rule that every optimizer ranks with (SPEC section 5).
+"""The one constraint-handling rule that every optimizer ranks with (docs/problem.md section 5).
 
 - ``feasibility`` (default, Deb's rules): feasible beats infeasible; two feasible compare by objective;
   two infeasible compare by violation (ties by objective, which Deb's rules leave open).

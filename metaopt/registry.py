@@ -117,7 +117,7 @@ def _check_new(registry: dict[str, type], what: str, name: str, cls: type) -> No
 
 
 def _load_builtin_problems() -> None:
-    import problems.catalog  # noqa: F401  (registers the benchmark functions and the UAV problems)
+    import metaopt.catalog  # noqa: F401  (registers the benchmark functions and the UAV problems)
 
 
 def available_problems() -> list[str]:

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     import pandas as pd
 
-    from problems.uav import MissionResult, PlanRecord, Scenario
+    from metaopt.problems.uav import MissionResult, PlanRecord, Scenario
 
 RESULT = "result.json"
 

@@ -43,7 +43,7 @@ def save_run(out_dir: str | Path, result: Any, problem: Any, *, problem_name: st
     """Write ``result`` into ``out_dir`` as a job directory of a sweep; returns result.json's content.
 
     ``result`` is an :class:`~metaopt.OptimizeResult` of ``problem`` (a static problem: result.json and
-    convergence.csv) or the :class:`~problems.uav.MissionResult` of ``problem.run`` (a mission: every
+    convergence.csv) or the :class:`~metaopt.problems.uav.MissionResult` of ``problem.run`` (a mission: every
     mission file). ``optimizer``, ``seed``, ``scenario_seed`` and ``budget`` are what the run used (the
     report pairs runs by the seeds and groups them by ``problem_name``). A run of ``problem_name`` made
     from the command line and one saved here are reported alike.

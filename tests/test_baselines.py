@@ -13,13 +13,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import Downhill, RecordingProxy, Trap
+from metaopt.problems.functions import BenchmarkFunction
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking
 from metaopt.optimizers.de import DE
 from metaopt.optimizers.ga import GA
 from metaopt.optimizers.pso import PSO
-from problems.functions import BenchmarkFunction
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["pso", "ga", "de"]
@@ -305,8 +305,8 @@ def test_convergence(name, fn, dim, budget, precision, precision_x):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_paper_t0_feasible_plan(name):
-    """The static UAV plan at t = 0: a feasible plan close to the bound of SPEC 10 (about 7850)."""
-    from problems.catalog import make_static
+    """The static UAV plan at t = 0: a feasible plan close to the bound of docs/problem.md section 11 (about 7850)."""
+    from metaopt.catalog import make_static
 
     p = make_static("paper_t0")
     res = metaopt.make(name).minimize(p, Budget(max_evaluations=15_000), 0)

@@ -5,11 +5,8 @@ import math
 
 import numpy as np
 import pytest
-
-import metaopt
-from metaopt import ceiling as cli
-from problems.uav import Aircraft, Scenario, UavOnlinePathProblem
-from problems.uav.ceiling import (
+from metaopt.problems.uav import Aircraft, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.ceiling import (
     CeilingReplayError,
     CeilingSettings,
     _leg_clear,
@@ -19,8 +16,11 @@ from problems.uav.ceiling import (
     replay,
     search,
 )
-from problems.uav.geometry import wrap_deg
-from problems.uav.simulation import Track, closest_approach, fly_straight, move_reflecting
+from metaopt.problems.uav.geometry import wrap_deg
+from metaopt.problems.uav.simulation import Track, closest_approach, fly_straight, move_reflecting
+
+import metaopt
+from metaopt import ceiling as cli
 
 COARSE = CeilingSettings(cell_m=200.0)
 

@@ -95,7 +95,7 @@ def _check_mission_dir(run_dir: Path, optimizer: str):
     assert res["optimizer_params"]["direction_phase"] is (optimizer == "iwpa")
     assert res["budget"]["max_iterations"] == 2
     assert res["outcome"] in {"success", "shot_down", "timeout"}
-    # 4 s cannot reach the target (>= 34 s, SPEC 10) nor a threat (all > 8 km away): a timeout at 4 s
+    # 4 s cannot reach the target (>= 34 s, docs/problem.md section 11) nor a threat (all > 8 km away): a timeout at 4 s
     assert res["outcome"] == "timeout" and res["terminal_time_s"] == 4.0
     assert res["replans"] == 4  # t = 0, 1, 2, 3 with a 1 s control period
     assert res["flown_length_m"] == pytest.approx(800.0, abs=1e-6)  # 200 m/s for 4 s
@@ -223,7 +223,7 @@ def test_static_run(runs):
 
     # the CLI solves exactly what the API solves with the same seed
     import metaopt
-    from problems.catalog import paper_t0
+    from metaopt.catalog import paper_t0
 
     api = metaopt.make("iwpa", pack_size=20).minimize(paper_t0(), metaopt.Budget(max_iterations=3), 0)
     assert res["x"] == api.x.tolist()

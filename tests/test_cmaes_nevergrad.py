@@ -18,13 +18,13 @@ import pytest
 import yaml
 from conftest import Downhill, Trap
 from conftest import RecordingProxy as Proxy  # the shared probes and recording proxy
+from metaopt.problems.functions import BenchmarkFunction
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking
 from metaopt.core import Evaluator
 from metaopt.optimizers.cmaes import generation_ranks
 from metaopt.optimizers.nevergrad_opt import DEATH_LOSS, _LossEncoding
-from problems.functions import BenchmarkFunction
 
 ROOT = Path(__file__).resolve().parents[1]
 # Small settings that keep each run under a few seconds. NGOpt at D = 3, a budget of 300 and 4 workers picks
@@ -182,7 +182,7 @@ def test_first_nevergrad_import_leaves_the_global_state_alone():
     """Importing nevergrad 1.0.12 draws from numpy's global generator; building the optimizer imports it
     (in a fresh process, so that it really is the first import)."""
     code = ("import numpy as np, warnings; warnings.simplefilter('ignore'); np.random.seed(5); "
-            "s = np.random.get_state(); import metaopt; from problems.functions import BenchmarkFunction; "
+            "s = np.random.get_state(); import metaopt; from metaopt.problems.functions import BenchmarkFunction; "
             "metaopt.make('nevergrad', method='OnePlusOne').minimize(BenchmarkFunction('sphere', 2), "
             "metaopt.Budget(max_evaluations=20), 0); t = np.random.get_state(); "
             "print(s[0] == t[0] and (s[1] == t[1]).all() and s[2:] == t[2:])")

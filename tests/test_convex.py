@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from metaopt.problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav import convex as cvx
+from metaopt.problems.uav.convex import ConvexReference, lower_bound_reference, relaxation_at
+from metaopt.problems.uav.geometry import to_world
 
 import metaopt
 from metaopt import Budget, ConfigError
-from problems.catalog import paper_t0
-from problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
-from problems.uav import convex as cvx
-from problems.uav.convex import ConvexReference, lower_bound_reference, relaxation_at
-from problems.uav.geometry import to_world
+from metaopt.catalog import paper_t0
 
 REF = ConvexReference()
 HW = 10_000.0
@@ -152,7 +152,7 @@ def test_paper_t0_bounds():
     assert rep.status == "ok" and rep.restriction_violations == 0 and rep.solver_failures == 0
     f, v = cost(p, rep.x)
     assert v == 0.0 and f == rep.upper_bound == float(p.paper_cost(rep.x[None])[0])
-    # SPEC 10: any feasible plan costs at least 0.3 x the shortest path around the disk, about 7850.
+    # docs/problem.md, section 11: any feasible plan costs at least 0.3 x the shortest path around the disk, about 7850.
     assert 7850.0 < rep.lower_bound <= rep.upper_bound < 7868.0
     assert rep.gap < 5e-4
     # Threats 1 and 3 lie outside the ellipse of paths cheaper than the upper bound: two classes remain.

@@ -1,5 +1,5 @@
 """The optimizer core: Ranking, Budget, Evaluator, the Problem protocol, WPA's batches, and the registry
-(SPEC sections 5, 7, 8). What every registered optimizer must honour is in test_contract.py."""
+(docs/problem.md sections 5, 7, 8). What every registered optimizer must honour is in test_contract.py."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The cost of one plan (SPEC section 4): every term and constraint by hand, then properties at random.
+"""The cost of one plan (docs/problem.md section 4): every term and constraint by hand, then properties at random.
 
 Hand cases lie on the world x axis (theta = 0), where the plan frame is the world frame shifted, so
 every length and angle below is plain trigonometry. 20-99-101 and 8-15-17 triangles keep lengths exact.
@@ -10,10 +10,15 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from metaopt.problems.uav import EqualStepProblem
+from metaopt.problems.uav.geometry import (
+    point_segment_distance,
+    segment_headings_deg,
+    turn_angles_deg,
+    wrap_deg,
+)
 
-from problems.catalog import paper_t0
-from problems.uav import EqualStepProblem
-from problems.uav.geometry import point_segment_distance, segment_headings_deg, turn_angles_deg, wrap_deg
+from metaopt.catalog import paper_t0
 
 KERNELS = ["numpy", "numba"]
 HW = 10_000.0

@@ -33,7 +33,7 @@ register_configs()
 
 
 def _compose(overrides):
-    with initialize_config_module(config_module="conf", version_base="1.3"):
+    with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
         return compose(config_name="config", overrides=overrides)
 
 
@@ -161,7 +161,7 @@ def test_every_planning_model_field_is_a_problem_key_with_the_models_default():
     """A field added to PlanningModel appears as problem.<field> with its default, in both presets."""
     import dataclasses
 
-    from problems.uav.mission import PlanningModel
+    from metaopt.problems.uav.mission import PlanningModel
 
     for preset in ("paper", "paper_literal"):
         cfg = _compose(["+optimizer=de", f"problem={preset}"])
@@ -319,7 +319,7 @@ def _master(args):
     from hydra.core.global_hydra import GlobalHydra
     from hydra.types import RunMode
 
-    with initialize_config_module(config_module="conf", version_base="1.3"):
+    with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
         return GlobalHydra.instance().hydra.compose_config("config", args, run_mode=RunMode.MULTIRUN,
                                                            with_log_configuration=False)
 

@@ -25,13 +25,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from metaopt.problems.functions import BenchmarkFunction
 
 import metaopt
-from metaopt import Budget, ConfigError, Evaluator, ProblemError, Ranking
+from metaopt import Budget, ConfigError, Evaluator, ProblemError, Ranking, catalog
 from metaopt.constraints import RULES
 from metaopt.core import check_number
-from problems import catalog
-from problems.functions import BenchmarkFunction
 
 NAMES = metaopt.available()  # collected once: optimizers added on other branches are covered too
 PROPERTY = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])

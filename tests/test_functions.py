@@ -7,10 +7,7 @@ import math
 
 import numpy as np
 import pytest
-
-import metaopt
-from problems import catalog
-from problems.functions import (
+from metaopt.problems.functions import (
     FUNCTIONS,
     SCHWEFEL_C,
     SCHWEFEL_Z,
@@ -18,6 +15,9 @@ from problems.functions import (
     random_rotation,
     schwefel,
 )
+
+import metaopt
+from metaopt import catalog
 
 NAMES = list(FUNCTIONS)
 FORMS = [(False, False), (True, False), (False, True), (True, True)]
@@ -185,7 +185,7 @@ def test_hydra_problem_configs(name):
     from metaopt.config import register_configs
 
     register_configs()
-    with initialize_config_module(config_module="conf", version_base="1.3"):
+    with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=[
             "+optimizer=de", f"problem={name}", "problem.dim=4", "problem.shifted=true",
             "problem.instance_seed=2"])

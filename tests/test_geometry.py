@@ -1,4 +1,4 @@
-"""Plane geometry of the equal-step encoding (SPEC section 3): frames, the search box, eq. 4, turns."""
+"""Plane geometry of the equal-step encoding (docs/problem.md section 3): frames, the search box, eq. 4, turns."""
 
 import math
 
@@ -6,10 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from problems.catalog import paper_t0
-from problems.uav import EqualStepProblem
-from problems.uav.geometry import (
+from metaopt.problems.uav import EqualStepProblem
+from metaopt.problems.uav.geometry import (
     frame_angle_rad,
     point_segment_distance,
     segment_headings_deg,
@@ -19,6 +17,8 @@ from problems.uav.geometry import (
     turn_angles_deg,
     wrap_deg,
 )
+
+from metaopt.catalog import paper_t0
 
 R2 = math.sqrt(2.0)
 HW = 10_000.0

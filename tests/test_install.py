@@ -1,10 +1,12 @@
 """A non-editable ``pip install .`` works, and ``python -m metaopt`` then runs from outside the source
-tree: the Hydra configs (package ``conf``) and the ``problems`` package ship inside the wheel.
+tree: the Hydra configs (``metaopt.conf``) and the problems (``metaopt.problems``) ship inside the wheel,
+which installs the one top-level import package ``metaopt`` (the repository's ``problems/`` and ``conf/``
+folders are mapped into it by ``package-dir`` in pyproject.toml).
 
 The source is copied to a temporary directory first (``pip install .`` builds in place and would leave
 ``build/`` and ``*.egg-info`` in the repository). The fresh venv gets no copies of the dependencies:
 after the install, a ``.pth`` line puts the test environment's site-packages *after* its own, so
-numpy, hydra... come from there while metaopt, conf and problems come from the installed wheel. (A
+numpy, hydra... come from there while metaopt comes from the installed wheel. (A
 ``.pth`` line is not a site directory, so the editable install of metaopt that lives there, a
 ``.pth`` hook of its own, stays inactive.) The ``.pth`` is written after ``pip install`` so that pip
 never sees, and never tries to replace, the editable install.
@@ -67,9 +69,9 @@ def installed(tmp_path_factory):
 
 def test_packages_come_from_the_wheel(installed):
     out = _run([installed.py, "-c",
-                "import metaopt, conf, problems.uav, importlib.resources as r; "
-                "print(metaopt.__file__); print(conf.__file__); print(problems.uav.__file__); "
-                "print(sorted(p.name for d in ('optimizer', 'problem') for p in (r.files('conf') / d).iterdir())); "
+                "import metaopt, metaopt.conf, metaopt.problems.uav, importlib.resources as r; "
+                "print(metaopt.__file__); print(metaopt.conf.__file__); print(metaopt.problems.uav.__file__); "
+                "print(sorted(p.name for d in ('optimizer', 'problem') for p in (r.files('metaopt.conf') / d).iterdir())); "
                 "print(metaopt.available())"],
                cwd=installed.cwd, env=installed.env).stdout.splitlines()
     for line in out[:3]:
@@ -78,6 +80,17 @@ def test_packages_come_from_the_wheel(installed):
     for name in ("iwpa.yaml", "wpa.yaml", "paper.yaml", "paper_t0.yaml"):
         assert repr(name) in out[3], out[3]
     assert "'iwpa'" in out[4] and "'wpa'" in out[4]
+
+
+def test_the_wheel_installs_metaopt_alone(installed):
+    """Only ``metaopt`` at the top level of site-packages (besides its dist-info): no ``problems`` or
+    ``conf`` package that could collide with a user's."""
+    mine = sorted(p.name for p in installed.site.iterdir()
+                  if not p.name.startswith(("_", "pip")) and not p.name.endswith((".pth", ".dist-info")))
+    assert mine == ["metaopt"], mine
+    top = (installed.site / "metaopt-0.1.0.dist-info" / "top_level.txt")
+    if top.exists():
+        assert top.read_text().split() == ["metaopt"]
 
 
 def test_cli_runs_outside_the_repo(installed):

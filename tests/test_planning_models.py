@@ -1,4 +1,4 @@
-"""Planning models (SPEC section 10): threat and target models, horizon, the heading encoding, guidance,
+"""Planning models (docs/problem.md section 10): threat and target models, horizon, the heading encoding, guidance,
 the evasive fallback, and the robust model's guarantee."""
 
 import math
@@ -7,20 +7,19 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-
-from problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
-from problems.uav.geometry import wrap_deg
-from problems.uav.guidance import PursuitGuidance, distance_to_path
-from problems.uav.mission import PlanningModel, evasive_manoeuvres, path_violation
-from problems.uav.models import (
+from metaopt.problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.geometry import wrap_deg
+from metaopt.problems.uav.guidance import PursuitGuidance, distance_to_path
+from metaopt.problems.uav.mission import PlanningModel, evasive_manoeuvres, path_violation
+from metaopt.problems.uav.models import (
     EnemyTurnRule,
     aim_point,
     deviation_bound_m,
     plan_end,
     turn_deviation_table,
 )
-from problems.uav.planning import EqualStepProblem, HeadingProblem
-from problems.uav.simulation import Track, closest_approach, move_reflecting
+from metaopt.problems.uav.planning import EqualStepProblem, HeadingProblem
+from metaopt.problems.uav.simulation import Track, closest_approach, move_reflecting
 
 HW = 10_000.0
 THREATS = [(-7000.0, 7000.0, 3000.0), (0.0, 0.0, 3000.0), (7000.0, -7000.0, 3000.0)]
@@ -113,7 +112,7 @@ def test_turn_deviation_is_exact_until_the_second_turn():
 
 
 def _enemy_future(pos, vel, rule, turns_deg, times):
-    """Positions of an enemy obeying SPEC section 2 at the given plan times: turns at the rule's
+    """Positions of an enemy obeying docs/problem.md section 2 at the given plan times: turns at the rule's
     instants, reflection at the border. Returns ``(len(times), 2)``."""
     out = []
     p, v = np.array(pos, float), np.array(vel, float)
@@ -200,7 +199,7 @@ def test_predicted_distance_is_the_closest_approach_in_time(cls):
                    threat_model="predicted", kernel="numpy", **({"step_m": 800.0} if cls is HeadingProblem
                                                                 else {}))
                for t, v in zip(THREATS, VEL, strict=True)]
-        from problems.uav.kernel_numpy import path_points, segment_threat_distances
+        from metaopt.problems.uav.kernel_numpy import path_points, segment_threat_distances
         d_min = math.inf
         for q in one:
             x, y = path_points(Y[k:k + 1], q.cost_params)

@@ -12,12 +12,12 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from metaopt.problems.uav import MissionResult, PlanRecord, Scenario
+from metaopt.problems.uav.scenario import Aircraft
 from PIL import Image
 
 from metaopt import run_figures, run_files
 from metaopt.core import History
-from problems.uav import MissionResult, PlanRecord, Scenario
-from problems.uav.scenario import Aircraft
 
 SCENARIO = Scenario(uav=Aircraft("uav0", 0.0, 0.0, 0.0, 200.0, 5000.0),
                     target=Aircraft("target", 9000.0, 0.0, 180.0, 100.0, 4000.0),
@@ -178,7 +178,7 @@ def test_the_app_writes_its_files_then_draws_from_them(tmp_path):
     from metaopt.config import register_configs
 
     register_configs()
-    with initialize_config_module(config_module="conf", version_base="1.3"):
+    with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=[
             "+optimizer=wpa", "optimizer.pack_size=10", "budget.max_iterations=1", "problem.max_time_s=3",
             "output.animation=true", "output.plans_shown=2"])

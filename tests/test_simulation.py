@@ -1,4 +1,4 @@
-"""Kinematics and the receding-horizon mission (SPEC sections 1, 2 and 6)."""
+"""Kinematics and the receding-horizon mission (docs/problem.md sections 1, 2 and 6)."""
 
 import math
 from dataclasses import dataclass
@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from metaopt.problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.geometry import turn_angles_deg, wrap_deg
+from metaopt.problems.uav.guidance import distance_to_path
+from metaopt.problems.uav.simulation import Track, closest_approach, move_reflecting
 
 import metaopt
-from problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
-from problems.uav.geometry import turn_angles_deg, wrap_deg
-from problems.uav.guidance import distance_to_path
-from problems.uav.simulation import Track, closest_approach, move_reflecting
 
 HW = 10_000.0
 

@@ -1,4 +1,4 @@
-"""WPA and IWPA (SPEC sections 7, 8, 9): each step of an iteration observed on small problems through an
+"""WPA and IWPA (docs/problem.md sections 7, 8, 9): each step of an iteration observed on small problems through an
 instrumented subclass, the helper methods, determinism, and precision on a sphere and on paper_t0."""
 
 from __future__ import annotations
@@ -495,8 +495,8 @@ def test_sphere_precision(name, dim):
 
 def test_iwpa_on_paper_t0():
     """Seed 0, defaults: a feasible plan of paper cost 7871.4 (measured); any feasible plan costs at
-    least about 7850 (SPEC section 10)."""
-    from problems.catalog import paper_t0
+    least about 7850 (docs/problem.md section 10)."""
+    from metaopt.catalog import paper_t0
 
     p = paper_t0()
     res = metaopt.make("iwpa").minimize(p, None, 0)

@@ -1,4 +1,4 @@
-# Improved WPA: WPA with both phase factors on (SPEC section 8), Table 1 parameters.
+# Improved WPA: WPA with both phase factors on (docs/problem.md section 8), Table 1 parameters.
 defaults:
   - /schema/optimizer/iwpa@_here_
   - _self_

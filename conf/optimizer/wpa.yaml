@@ -1,4 +1,4 @@
-# Wolf Pack Algorithm, the paper's Table 1 (SPEC sections 7 and 9).
+# Wolf Pack Algorithm, the paper's Table 1 (docs/problem.md sections 7 and 9).
 defaults:
   - /schema/optimizer/wpa@_here_
   - _self_

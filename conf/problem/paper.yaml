@@ -1,4 +1,4 @@
-# The paper's mission (SPEC section 1), flown under receding horizon control with the planning model
+# The paper's mission (docs/problem.md section 1), flown under receding horizon control with the planning model
 # that measured best on the tuning seeds (docs/results.md, "Planning models"): threats extrapolated at
 # their velocity with each disk grown by how far a turning enemy can stray within the next 10 s, aim
 # at where the target can be had in range, plan 8 km ahead in equal steps, and fly an evasive

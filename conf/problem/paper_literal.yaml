@@ -1,4 +1,4 @@
-# The paper's mission under the paper's planning model exactly (SPEC sections 1-6): every plan holds the
+# The paper's mission under the paper's planning model exactly (docs/problem.md sections 1-6): every plan holds the
 # threats where they are, heads for the target's current position, reaches all the way to it in the
 # equal-step encoding, and is flown as it is (no fallback). UAV0 still turns like an aircraft in flight.
 defaults:

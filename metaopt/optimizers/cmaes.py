@@ -92,7 +92,7 @@ class CMAES(Optimizer):
     max_iterations : generations (pycma's ``maxiter``); ``None`` for pycma's default
         100 + 150 (D + 3)^2 / sqrt(popsize).
     active : pycma's active covariance update (``CMA_active``, on by default in pycma).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5), applied as ranks.
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5), applied as ranks.
     """
 
     population_size: int | None = None

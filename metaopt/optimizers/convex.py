@@ -2,11 +2,11 @@
 
 It solves each homotopy class's restricted SOCP (every solution truly feasible), improves the best with a
 few sequential convex steps, and solves each class's relaxed SOCP for a certified lower bound; the work is
-in :mod:`problems.uav.convex`. Every true-cost evaluation goes through the evaluator, so it is counted
+in :mod:`metaopt.problems.uav.convex`. Every true-cost evaluation goes through the evaluator, so it is counted
 and budgeted like any optimizer's; the result's ``x`` is the best truly feasible path (or the least
 violating candidate when there is none). ``extra`` carries ``lower_bound`` and ``upper_bound``, the
 solve times, the classes solved and ``status`` (0 ok, 1 no feasible path found, 2 certified infeasible).
-It only solves plans of the UAV problem (:class:`problems.uav.EqualStepProblem`).
+It only solves plans of the UAV problem (:class:`metaopt.problems.uav.EqualStepProblem`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ class Convex(Optimizer):
     max_branch_threats : branch on at most this many threats (2^this classes).
     clearance_margin_m : the restricted path clears every disk by at least this much, metres.
     bound_safety : relative margin taken off the relaxation's optimum (solver tolerance).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5), for ranking the candidates.
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5), to rank candidates.
     """
 
     check_points: int = 9
@@ -63,7 +63,7 @@ class Convex(Optimizer):
         self._report: Any = None
 
     def _build(self) -> Any:
-        from problems.uav.convex import ConvexReference  # cvxpy loads only when convex is used
+        from metaopt.problems.uav.convex import ConvexReference  # cvxpy loads only when convex is used
 
         # Every parameter but the shared constraint rule is a setting of the reference, by the same name.
         settings = self.params()
@@ -101,7 +101,7 @@ class Convex(Optimizer):
             raise BudgetExhausted(stop[0])
 
     def check_problem(self, problem: Any) -> None:
-        from problems.uav.planning import EqualStepProblem, PlanProblem
+        from metaopt.problems.uav.planning import EqualStepProblem, PlanProblem
 
         # The relaxation's minorants and the restriction's clearance rows hold for disks at rest on a
         # path of equal steps; under any other planning model the bound would not be certified.
@@ -120,5 +120,5 @@ class Convex(Optimizer):
 
     @property
     def last_report(self) -> Any:
-        """The :class:`problems.uav.convex.ConvexReport` of the last ``minimize`` (status and reason)."""
+        """The :class:`metaopt.problems.uav.convex.ConvexReport` of the last ``minimize`` (status, reason)."""
         return self._report

@@ -57,7 +57,7 @@ class DE(Optimizer):
     boundary : ``random``, ``clip`` or ``midpoint`` (step 4 above).
     vectorized : evaluate the whole trial population as one batch per generation (deferred updating);
         ``false`` evaluates and selects trial by trial (immediate updating).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5).
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5).
     """
 
     population_size: int = 50

@@ -53,7 +53,7 @@ class GA(Optimizer):
     mutation_gene_prob : probability that a gene is mutated; ``None`` means 1/D.
     survival : ``plus`` ((mu + lambda) truncation) or ``generational`` (with ``elites``).
     elites : best parents kept by ``generational`` survival (ignored by ``plus``, elitist by nature).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5).
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5).
     """
 
     population_size: int = 100

@@ -194,7 +194,7 @@ class Nevergrad(Optimizer):
     infeasible_offset : ``B`` of the feasibility encoding (loss = B + violation where infeasible), a
         number above every feasible objective; ``None`` derives it from the objectives seen first and
         saturates feasible losses below it (module docstring).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5), encoded as a scalar loss.
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5), as a scalar loss.
     """
 
     method: str = "NGOpt"

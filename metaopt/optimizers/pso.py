@@ -56,7 +56,7 @@ class PSO(Optimizer):
         ``absorb`` (set to the bound, that velocity component to 0), ``clip`` (set to the bound, velocity
         kept), ``reflect`` (mirrored back into the box, that velocity component reversed) or ``random``
         (redrawn uniformly in the box, velocity kept).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5).
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5).
     """
 
     swarm_size: int = 40

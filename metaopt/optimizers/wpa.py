@@ -1,4 +1,4 @@
-"""Wolf Pack Algorithm (WPA) as the paper's section 4.1 describes it, with SPEC section 7's resolutions.
+"""Wolf Pack Algorithm (WPA) as the paper's section 4.1 describes it, resolved by docs/problem.md section 7.
 
 One iteration, top to bottom, in the order of the paper:
 
@@ -52,7 +52,7 @@ class WPA(Optimizer):
     direction_phase : IWPA's eq. 18, vary the number of directions with k.
     direction_phase_form : ``scaled``, h' = h * ceil(ln(k_max/k + 1)), or ``alone``,
         h' = ceil(ln(k_max/k + 1)) (the other reading of the paper's sentence).
-    constraint_rule : ``feasibility`` (Deb) or ``death`` (SPEC section 5).
+    constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5).
     """
 
     pack_size: int = 100

@@ -3,15 +3,15 @@
 The enemies do not react to UAV0, so a scenario seed fixes their whole motion
 (:meth:`UavOnlinePathProblem.enemy_future`). UAV0 flies at constant speed; each time step (1 s) it flies
 straight at one heading, and its heading changes by at most the turn limit from one step to the next
-(exactly how the simulator flies it, see :mod:`problems.uav.guidance`). :func:`search` explores those
+(exactly how the simulator flies it, see :mod:`metaopt.problems.uav.guidance`). :func:`search` explores those
 controls in a time-expanded graph, one layer per step:
 
 - a state is UAV0's position and heading at a whole step; its children turn by each heading change of
   ``{-limit, ..., -turn_step, 0, +turn_step, ..., +limit}`` and fly one straight leg;
 - a child is discarded when its leg comes within a threat's radius (plus ``margin_m``) of that threat's
   track during the step (closed form, piece by piece between the threat's reflections, as
-  :func:`problems.uav.simulation.closest_approach` does), or, with ``stay_inside``, when it ends outside
-  the airspace (the square is convex, so the whole leg is then inside), or ends within ``margin_m`` of
+  :func:`metaopt.problems.uav.simulation.closest_approach` does), or, with ``stay_inside``, when it ends
+  outside the airspace (the square is convex, so the whole leg is then inside), or ends within ``margin_m`` of
   the missile range circle around the target (rounding would decide whether the replay succeeds there);
 - children that fall in the same cell of ``cell_m`` x ``cell_m`` x ``heading_cell_deg`` are merged: the
   one nearest the target at that step is kept (ties: the first in a fixed order), so a layer holds at
@@ -46,7 +46,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from problems.uav.mission import MissionResult, UavOnlinePathProblem
+from .mission import MissionResult, UavOnlinePathProblem
 
 KERNELS = ("numba", "numpy")
 STOP_REASONS = ("found", "max_time", "exhausted")

@@ -48,7 +48,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from problems.uav.planning import EqualStepProblem
+from .planning import EqualStepProblem
 
 # (objective, violation) of candidates (N, m), or None when no evaluation is allowed any more.
 EvaluateFn = Callable[[NDArray[np.float64]], "tuple[NDArray[np.float64], NDArray[np.float64]] | None"]

@@ -1,4 +1,4 @@
-"""Plane geometry of the 2D equal-step encoding (SPEC section 3).
+"""Plane geometry of the 2D equal-step encoding (docs/problem.md section 3).
 
 The plan frame has its origin at the start S and its x' axis along ST. A world point p maps to the frame
 by ``R(theta).T @ (p - S)`` and back by ``S + R(theta) @ p'``. All lengths are metres, all angles are

@@ -1,4 +1,4 @@
-"""How UAV0 follows a plan while turning like an aircraft (SPEC section 6).
+"""How UAV0 follows a plan while turning like an aircraft (docs/problem.md section 6).
 
 The rule, per time step (1 s):
 
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from problems.uav.geometry import point_segment_distance, wrap_deg
+from .geometry import point_segment_distance, wrap_deg
 
 
 def distance_to_path(point_m: NDArray[np.float64], path_m: NDArray[np.float64]) -> float:

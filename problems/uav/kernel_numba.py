@@ -1,4 +1,4 @@
-"""The batched cost compiled with numba: the same function as :mod:`problems.uav.kernel_numpy`.
+"""The batched cost compiled with numba: the same function as :mod:`metaopt.problems.uav.kernel_numpy`.
 
 Tested against the numpy twin (same values to 1e-9 relative, same feasibility) for every encoding and
 threat model. What makes it fast:
@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from problems.uav.kernel_numpy import EQUAL_STEP, ROBUST, STATIC, CostParams
+from .kernel_numpy import EQUAL_STEP, ROBUST, STATIC, CostParams
 
 _RAD_TO_DEG = 180.0 / math.pi
 _DEG_TO_RAD = math.pi / 180.0

@@ -1,4 +1,4 @@
-"""The batched cost of one plan, in plain vectorised numpy (SPEC sections 4 and 10).
+"""The batched cost of one plan, in plain vectorised numpy (docs/problem.md sections 4 and 10).
 
 This is the reference implementation: readable, and the one the compiled kernel is tested against. Both
 work in the plan frame (origin at UAV0, x' axis toward the plan's end point E), for two encodings:
@@ -15,7 +15,7 @@ Threats are seen through the planning model: at rest (``static``), or moving on 
 each segment's distance being the closest approach of UAV0 flying it at its speed (from the time it
 reaches it) and the threat over the same interval; ``robust`` subtracts from that distance the bound on
 how far the threat can have left its prediction by the end of the segment (a table sampled every second,
-linearly interpolated; see :mod:`problems.uav.models`).
+linearly interpolated; see :mod:`metaopt.problems.uav.models`).
 """
 
 from __future__ import annotations

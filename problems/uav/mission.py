@@ -1,4 +1,4 @@
-"""The receding-horizon mission (SPEC sections 6 and 10).
+"""The receding-horizon mission (docs/problem.md sections 6 and 10).
 
 Every second: check for the end; if a plan is due, build the planning instance under the mission's
 planning model and solve it (:meth:`_Flight.replan`); let the enemies turn (:meth:`_Flight.turn_enemies`);
@@ -17,12 +17,12 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from problems.uav import kernel_numpy, models
-from problems.uav.geometry import wrap_deg
-from problems.uav.guidance import PursuitGuidance, distance_to_path, point_at
-from problems.uav.planning import EqualStepProblem, HeadingProblem, PlanProblem
-from problems.uav.scenario import Scenario
-from problems.uav.simulation import Track, closest_approach, fly_straight, move_reflecting
+from . import kernel_numpy, models
+from .geometry import wrap_deg
+from .guidance import PursuitGuidance, distance_to_path, point_at
+from .planning import EqualStepProblem, HeadingProblem, PlanProblem
+from .scenario import Scenario
+from .simulation import Track, closest_approach, fly_straight, move_reflecting
 
 OUTCOMES = ("success", "shot_down", "timeout")
 
@@ -44,12 +44,13 @@ class _Optimizer(Protocol):
 
 @dataclass(frozen=True)
 class PlanningModel:
-    """How each plan sees the world (SPEC section 10); every field is a ``problem.`` key of the app.
+    """How each plan sees the world (docs/problem.md section 10); each field is a ``problem.`` key.
 
     The defaults are the model that measured best on the tuning seeds (docs/results.md says which seeds
     and what it measured); :data:`PAPER_MODEL` is the paper's.
 
-    threat_model : ``static`` (the paper), ``predicted`` or ``robust`` (see :mod:`problems.uav.models`).
+    threat_model : ``static`` (the paper), ``predicted`` or ``robust`` (see
+        :mod:`metaopt.problems.uav.models`).
     target_model : ``current`` (the paper: aim at the target) or ``predicted`` (aim where it can first be
         had in range; the current position when it flies away too fast for that).
     horizon_m : plan at most this far toward the aim point; ``None`` plans all the way (the paper).
@@ -485,7 +486,7 @@ class _Flight:
         return best, candidates[best]
 
     def turn_enemies(self) -> None:
-        """Enemies change course every turn interval, before flying the next step (SPEC section 2)."""
+        """Enemies change course every turn interval before the next step (docs/problem.md, section 2)."""
         if self.step > 0 and self.step % self.turn_every == 0:
             sc = self.sc
             change = self.enemy_rng.uniform(-sc.max_yaw_change_deg, sc.max_yaw_change_deg,

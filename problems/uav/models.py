@@ -1,9 +1,9 @@
-"""Planning models beyond the paper (SPEC section 10): how a plan sees the threats and the target.
+"""Planning models beyond the paper (docs/problem.md section 10): how a plan sees the threats and the target.
 
 - :data:`THREAT_MODELS`: ``static`` (the paper: threats held where they are), ``predicted`` (each threat
   flies on at its current velocity; a segment's distance to it is the closest approach of the two
   motions over the time UAV0 spends on the segment), ``robust`` (``predicted``, less the largest
-  distance by which an enemy obeying SPEC section 2 can have left its prediction by the end of that
+  distance by which an enemy obeying docs/problem.md section 2 can have left its prediction by the end of that
   segment, see :func:`deviation_bound_m`).
 - :data:`TARGET_MODELS`: ``current`` (the paper: aim at the target's position) or ``predicted`` (aim
   where the target will be when UAV0 can first have it in missile range, see :func:`aim_point`).
@@ -28,7 +28,7 @@ FALLBACKS = ("none", "evasive")
 
 @dataclass(frozen=True)
 class EnemyTurnRule:
-    """When and how far an enemy may turn (SPEC section 2), as seen from one replanning instant.
+    """When and how far an enemy may turn (docs/problem.md section 2), as seen from one replanning instant.
 
     ``time_to_turn_s`` is the plan time of the next turn: the enemies turn at mission times 10, 20, ...
     s, after the plan of that instant is made, so a plan made at t = 10 s sees a turn at plan time 0.

@@ -1,4 +1,4 @@
-"""One planning instance of the UAV problem, in either encoding (SPEC sections 3, 4 and 10).
+"""One planning instance of the UAV problem, in either encoding (docs/problem.md sections 3, 4 and 10).
 
 - :class:`EqualStepProblem`: the paper's 2D equal-step encoding, lateral offsets y' at equally spaced
   stations between UAV0 and the plan's end point.
@@ -6,7 +6,7 @@
   each, so the turn limit holds by construction and the path may turn away from the end point.
 
 Both take the threats with their velocities and a threat model (``static``, ``predicted``, ``robust``;
-see :mod:`problems.uav.models`) and evaluate candidates in batches with one of two kernels.
+see :mod:`metaopt.problems.uav.models`) and evaluate candidates in batches with one of two kernels.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from problems.uav import geometry, kernel_numpy
-from problems.uav.kernel_numpy import CostParams
-from problems.uav.models import THREAT_MODELS, EnemyTurnRule, outside_distance_m, turn_deviation_table
+from . import geometry, kernel_numpy
+from .kernel_numpy import CostParams
+from .models import THREAT_MODELS, EnemyTurnRule, outside_distance_m, turn_deviation_table
 
 YAW_UNITS = ("deg", "rad")
 KERNELS = ("auto", "numpy", "numba")
@@ -65,7 +65,7 @@ class PlanProblem:
     Parameters
     ----------
     start, target : (x, y) in metres, world frame; ``target`` is the plan's end point E (the target, or
-        an aim point, or a point on the way to it: see :class:`problems.uav.UavOnlinePathProblem`).
+        an aim point, or a point on the way to it: see :class:`metaopt.problems.uav.UavOnlinePathProblem`).
     heading_deg : current track angle of UAV0, counter-clockwise from +x, degrees.
     threats : ``(J, 3)`` rows ``(x, y, radius_m)``.
     n_points : m, the dimension of the problem.
@@ -320,7 +320,7 @@ class EqualStepProblem(PlanProblem):
 
 
 class HeadingProblem(PlanProblem):
-    """Plan m turns, each followed by a straight step of ``step_m`` metres (SPEC section 10).
+    """Plan m turns, each followed by a straight step of ``step_m`` metres (docs/problem.md section 10).
 
     Variable k is the turn (degrees, counter-clockwise positive) at the start of step k, the first one
     relative to UAV0's current heading; the box is ``[-max_turn_deg, max_turn_deg]`` for each, so the turn
@@ -374,7 +374,7 @@ def _select_kernel(name: str) -> ModuleType:
     if name == "numpy":
         return kernel_numpy
     try:
-        from problems.uav import kernel_numba
+        from . import kernel_numba
     except ImportError:
         if name == "numba":
             raise

@@ -1,4 +1,4 @@
-"""Aircraft and airspace of a mission (SPEC sections 1 and 2)."""
+"""Aircraft and airspace of a mission (docs/problem.md sections 1 and 2)."""
 
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ class Scenario:
 
     @classmethod
     def paper(cls) -> Scenario:
-        """The paper's mission at t = 0 (SPEC section 1)."""
+        """The paper's mission at t = 0 (docs/problem.md section 1)."""
         return cls(
             uav=Aircraft("uav0", -9000.0, -9000.0, 45.0, 200.0, 5000.0),
             target=Aircraft("target", 9000.0, 9000.0, 225.0, 400.0, 4000.0),

@@ -1,5 +1,5 @@
 """Kinematics of the mission: straight flight (with reflection at the border for the enemies), and the
-closest approach of two piecewise-linear motions in continuous time (SPEC 2 and 6).
+closest approach of two piecewise-linear motions in continuous time (docs/problem.md, sections 2 and 6).
 
 A motion over one time step is a :class:`Track`: breakpoint times (starting at 0) and the positions at
 those times; the aircraft moves linearly between breakpoints.

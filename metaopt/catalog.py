@@ -1,10 +1,11 @@
 """The built-in problems of ``problem=NAME``, registered with :func:`metaopt.register_problem`.
 
-- the benchmark functions (:mod:`problems.functions`): ``dim``, ``shifted``, ``rotated``, ``instance_seed``;
+- the benchmark functions (:mod:`metaopt.problems.functions`): ``dim``, ``shifted``, ``rotated``,
+  ``instance_seed``;
 - ``paper_t0``: the plan at t = 0 of the paper's mission, a static problem;
 - ``paper`` and ``paper_literal``: the paper's mission under receding horizon control. Their parameters
   are the mission's own (``control_period_s``, ``max_time_s``, ``n_points``), every field of the planning
-  model (:class:`problems.uav.mission.PlanningModel`) and the plan options: a field added to the
+  model (:class:`metaopt.problems.uav.mission.PlanningModel`) and the plan options: a field added to the
   planning model is a parameter here, with its default, without editing this file. The values each
   preset uses live in ``conf/problem/*.yaml``, not here.
 
@@ -21,10 +22,10 @@ from collections.abc import Callable, Iterable
 from functools import partial
 from typing import Any
 
+from metaopt.problems.functions import FUNCTIONS, BenchmarkFunction, make_function
+from metaopt.problems.uav import EqualStepProblem, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.mission import PlanningModel
 from metaopt.registry import make_problem, problem_parameters, register_problem
-from problems.functions import FUNCTIONS, BenchmarkFunction, make_function
-from problems.uav import EqualStepProblem, Scenario, UavOnlinePathProblem
-from problems.uav.mission import PlanningModel
 
 _SCALARS = (bool, int, float, str)
 # What the scenario or the mission sets in every plan, so it is not a plan option of the config.
@@ -105,7 +106,7 @@ PaperLiteral = register_problem("paper_literal")(_parameters(
 FUNCTION_PARAMETERS = {
     name: register_problem(name)(_parameters(
         f"Function_{name}", _signature_fields(make_function, {"name"}), partial(make_function, name),
-        f"The benchmark function {name} (problems.functions)."))
+        f"The benchmark function {name} (metaopt.problems.functions)."))
     for name in FUNCTIONS
 }
 
