@@ -23,24 +23,14 @@ from functools import partial
 from typing import Any
 
 from metaopt.problems.functions import FUNCTIONS, BenchmarkFunction, make_function
-from metaopt.problems.uav import EqualStepProblem, Scenario, UavOnlinePathProblem
-from metaopt.problems.uav.mission import PlanningModel
+from metaopt.problems.uav import EqualStepProblem, Scenario, UavOnlinePathProblem, paper_t0
+from metaopt.problems.uav.options import PlanningModel
 from metaopt.registry import make_problem, problem_parameters, register_problem
 
 _SCALARS = (bool, int, float, str)
 # What the scenario or the mission sets in every plan, so it is not a plan option of the config.
 _FIXED_BY_MISSION = {"self", "start", "target", "heading_deg", "threats", "n_points", "half_width_m",
                      "threat_velocities_m_s", "threat_model", "speed_m_s", "enemy_turns", "robust_horizon_s"}
-
-
-def paper_t0(**options: Any) -> EqualStepProblem:
-    """The plan at t = 0 of the paper's mission: a static 9-dimensional problem (the paper's fig. 6)."""
-    sc = Scenario.paper()
-    threats = [(a.x_m, a.y_m, a.radius_m) for a in sc.threats]
-    return EqualStepProblem(
-        (sc.uav.x_m, sc.uav.y_m), (sc.target.x_m, sc.target.y_m), sc.uav.heading_deg, threats,
-        half_width_m=sc.half_width_m, **options,
-    )
 
 
 def _hints(obj: Any) -> dict[str, Any]:

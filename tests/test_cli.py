@@ -222,8 +222,9 @@ def test_static_run(runs):
     assert int(rows[-1][1]) == res["evaluations"]
 
     # the CLI solves exactly what the API solves with the same seed
+    from metaopt.problems.uav import paper_t0
+
     import metaopt
-    from metaopt.catalog import paper_t0
 
     api = metaopt.make("iwpa", pack_size=20).minimize(paper_t0(), metaopt.Budget(max_iterations=3), 0)
     assert res["x"] == api.x.tolist()

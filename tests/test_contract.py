@@ -26,7 +26,7 @@ NAMES = metaopt.available()
 
 
 def _paper_t0():
-    from metaopt.catalog import paper_t0
+    from metaopt.problems.uav import paper_t0
 
     return paper_t0()
 

@@ -12,14 +12,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from metaopt.problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav import PAPER_MODEL, EqualStepProblem, Scenario, UavOnlinePathProblem, paper_t0
 from metaopt.problems.uav import convex as cvx
 from metaopt.problems.uav.convex import ConvexReference, lower_bound_reference, relaxation_at
 from metaopt.problems.uav.geometry import to_world
 
 import metaopt
 from metaopt import Budget, ConfigError
-from metaopt.catalog import paper_t0
 
 REF = ConvexReference()
 HW = 10_000.0

@@ -10,15 +10,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from metaopt.problems.uav import EqualStepProblem
+from metaopt.problems.uav import EqualStepProblem, paper_t0
 from metaopt.problems.uav.geometry import (
     point_segment_distance,
     segment_headings_deg,
     turn_angles_deg,
     wrap_deg,
 )
-
-from metaopt.catalog import paper_t0
 
 KERNELS = ["numpy", "numba"]
 HW = 10_000.0

@@ -161,7 +161,7 @@ def test_every_planning_model_field_is_a_problem_key_with_the_models_default():
     """A field added to PlanningModel appears as problem.<field> with its default, in both presets."""
     import dataclasses
 
-    from metaopt.problems.uav.mission import PlanningModel
+    from metaopt.problems.uav.options import PlanningModel
 
     for preset in ("paper", "paper_literal"):
         cfg = _compose(["+optimizer=de", f"problem={preset}"])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from metaopt.problems.uav import EqualStepProblem
+from metaopt.problems.uav import EqualStepProblem, paper_t0
 from metaopt.problems.uav.geometry import (
     frame_angle_rad,
     point_segment_distance,
@@ -17,8 +17,6 @@ from metaopt.problems.uav.geometry import (
     turn_angles_deg,
     wrap_deg,
 )
-
-from metaopt.catalog import paper_t0
 
 R2 = math.sqrt(2.0)
 HW = 10_000.0

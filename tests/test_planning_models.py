@@ -8,9 +8,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from metaopt.problems.uav import PAPER_MODEL, Aircraft, Scenario, UavOnlinePathProblem
+from metaopt.problems.uav.fallback import evasive_manoeuvres, path_violation
 from metaopt.problems.uav.geometry import wrap_deg
 from metaopt.problems.uav.guidance import PursuitGuidance, distance_to_path
-from metaopt.problems.uav.mission import PlanningModel, evasive_manoeuvres, path_violation
 from metaopt.problems.uav.models import (
     EnemyTurnRule,
     aim_point,
@@ -18,6 +18,7 @@ from metaopt.problems.uav.models import (
     plan_end,
     turn_deviation_table,
 )
+from metaopt.problems.uav.options import PlanningModel
 from metaopt.problems.uav.planning import EqualStepProblem, HeadingProblem
 from metaopt.problems.uav.simulation import Track, closest_approach, move_reflecting
 

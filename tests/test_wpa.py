@@ -496,7 +496,7 @@ def test_sphere_precision(name, dim):
 def test_iwpa_on_paper_t0():
     """Seed 0, defaults: a feasible plan of paper cost 7871.4 (measured); any feasible plan costs at
     least about 7850 (docs/problem.md section 10)."""
-    from metaopt.catalog import paper_t0
+    from metaopt.problems.uav import paper_t0
 
     p = paper_t0()
     res = metaopt.make("iwpa").minimize(p, None, 0)

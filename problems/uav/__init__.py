@@ -1,11 +1,16 @@
 """Online path planning for one UAV chasing a moving target through moving threats.
 
-- :class:`EqualStepProblem`: one plan in the 2D equal-step encoding (docs/problem.md sections 3 and 4).
+- :class:`EqualStepProblem`: one plan in the 2D equal-step encoding (docs/problem.md sections 3 and 4);
+  :func:`paper_t0` is the paper's plan at t = 0.
 - :class:`Scenario`: aircraft and airspace; :meth:`Scenario.paper` is the paper's mission.
-- :class:`UavOnlinePathProblem`: the receding-horizon mission (docs/problem.md section 6).
+- :class:`UavOnlinePathProblem`: the receding-horizon mission (docs/problem.md section 6), set by
+  :class:`MissionOptions`, :class:`PlanningModel` (:data:`PAPER_MODEL` is the paper's) and
+  :class:`PlanOptions`.
 """
 
-from .mission import PAPER_MODEL, MissionResult, PlanningModel, PlanRecord, UavOnlinePathProblem
+from .mission import MissionResult, PlanRecord, UavOnlinePathProblem
+from .options import PAPER_MODEL, MissionOptions, PlanningModel, PlanOptions
+from .paper import paper_t0
 from .planning import EqualStepProblem, Evaluation
 from .scenario import Aircraft, Scenario
 
@@ -13,10 +18,13 @@ __all__ = [
     "Aircraft",
     "EqualStepProblem",
     "Evaluation",
+    "MissionOptions",
     "MissionResult",
     "PAPER_MODEL",
+    "PlanOptions",
     "PlanRecord",
     "PlanningModel",
     "Scenario",
     "UavOnlinePathProblem",
+    "paper_t0",
 ]

@@ -17,9 +17,10 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernel_numpy, models
+from . import fallback, models
 from .geometry import wrap_deg
-from .guidance import PursuitGuidance, distance_to_path, point_at
+from .guidance import PursuitGuidance, distance_to_path
+from .options import MissionOptions, PlanningModel, PlanOptions, is_real
 from .planning import EqualStepProblem, HeadingProblem, PlanProblem
 from .scenario import Scenario
 from .simulation import Track, closest_approach, fly_straight, move_reflecting
@@ -40,79 +41,6 @@ class _Optimizer(Protocol):
     def minimize(
         self, problem: Any, budget: Any, rng: np.random.Generator, callback: Any = None
     ) -> _Result: ...
-
-
-@dataclass(frozen=True)
-class PlanningModel:
-    """How each plan sees the world (docs/problem.md section 10); each field is a ``problem.`` key.
-
-    The defaults are the model that measured best on the tuning seeds (docs/results.md says which seeds
-    and what it measured); :data:`PAPER_MODEL` is the paper's.
-
-    threat_model : ``static`` (the paper), ``predicted`` or ``robust`` (see
-        :mod:`metaopt.problems.uav.models`).
-    target_model : ``current`` (the paper: aim at the target) or ``predicted`` (aim where it can first be
-        had in range; the current position when it flies away too fast for that).
-    horizon_m : plan at most this far toward the aim point; ``None`` plans all the way (the paper).
-    encoding : ``equal_step`` (the paper) or ``heading`` (turns at a fixed step of ``heading_step_m``).
-    heading_step_m : the step length of the heading encoding, metres.
-    fallback : ``none`` (fly whatever the optimizer returns, the paper) or ``evasive``: when the plan
-        would enter a threat disk (or leave the airspace) within the next ``fallback_horizon_s`` seconds
-        under ``fallback_threat_model`` (default: the planning model), fly the least violating of it and a
-        set of evasive manoeuvres over that window instead (see :func:`evasive_manoeuvres`).
-    threat_margin_m : added to every threat radius when planning (never when checking for a hit).
-    robust_horizon_s : the ``robust`` model grows the disks up to this plan time only (``None``: always).
-    warm_start : hand the optimizer the previous plan, carried over to the new state, as a starting
-        point (for optimizers that take one; see ``metaopt.Optimizer.minimize``).
-    """
-
-    threat_model: str = "robust"
-    target_model: str = "predicted"
-    horizon_m: float | None = 8000.0
-    encoding: str = "equal_step"
-    heading_step_m: float = 1000.0
-    fallback: str = "evasive"
-    fallback_horizon_s: float = 5.0
-    fallback_threat_model: str | None = None
-    threat_margin_m: float = 0.0
-    robust_horizon_s: float | None = 10.0
-    warm_start: bool = False
-
-    def __post_init__(self) -> None:
-        for name, allowed in (("threat_model", models.THREAT_MODELS), ("target_model", models.TARGET_MODELS),
-                              ("encoding", models.ENCODINGS), ("fallback", models.FALLBACKS)):
-            value = getattr(self, name)
-            if value not in allowed:
-                raise ValueError(f"{name}={value!r}: allowed values are {', '.join(allowed)}")
-        if self.fallback_threat_model not in (None, *models.THREAT_MODELS):
-            raise ValueError(f"fallback_threat_model={self.fallback_threat_model!r}: allowed values are "
-                             f"{', '.join(models.THREAT_MODELS)} or null (the planning model)")
-        if self.horizon_m is not None and not (_real(self.horizon_m) and 0 < self.horizon_m < math.inf):
-            raise ValueError(f"horizon_m={self.horizon_m!r}: must be a positive number of metres or null")
-        if not (_real(self.heading_step_m) and 0 < self.heading_step_m < math.inf):
-            raise ValueError(f"heading_step_m={self.heading_step_m!r}: must be a positive number of metres")
-        if not (_real(self.fallback_horizon_s) and 1 <= self.fallback_horizon_s <= 600):
-            raise ValueError(f"fallback_horizon_s={self.fallback_horizon_s!r}: must be a number of seconds "
-                             "in [1, 600]")
-        if self.robust_horizon_s is not None and not (
-                _real(self.robust_horizon_s) and 0 < self.robust_horizon_s < math.inf):
-            raise ValueError(f"robust_horizon_s={self.robust_horizon_s!r}: must be a positive number of "
-                             "seconds or null")
-        if not (_real(self.threat_margin_m) and 0 <= self.threat_margin_m < math.inf):
-            raise ValueError(f"threat_margin_m={self.threat_margin_m!r}: must be a finite number >= 0")
-        if not isinstance(self.warm_start, (bool, np.bool_)):
-            raise ValueError(f"warm_start={self.warm_start!r}: must be true or false")
-
-
-def _real(x: Any) -> bool:
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) \
-        and not math.isnan(x)
-
-
-# The paper's planning model exactly (problem=paper_literal): threats held still, the target's current
-# position, all the way to it, in equal steps, flown as planned.
-PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None, fallback="none",
-                            fallback_horizon_s=10.0, robust_horizon_s=None)
 
 
 @dataclass
@@ -178,25 +106,6 @@ class MissionResult:
         return sum(p.flown != "plan" for p in self.plans)
 
 
-def evasive_manoeuvres(position_m: NDArray[np.float64], heading_deg: float, speed_m_s: float,
-                       max_turn_deg: float, horizon_s: float) -> dict[str, NDArray[np.float64]]:
-    """Flyable escape paths from the current state, one waypoint per second for ``horizon_s`` seconds:
-    straight on, and turns at the limit to either side held for 1 to 6 seconds (up to 180 degrees at
-    30 degrees per second), then straight. Returns ``{name: (K, 2) world points}``."""
-    steps = int(math.ceil(horizon_s))
-    k = np.arange(1, steps + 1)
-    out: dict[str, NDArray[np.float64]] = {}
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        for held in range(0, 7):
-            if held == 0 and side == "right":
-                continue
-            name = "straight" if held == 0 else f"{side}_{held * max_turn_deg:g}"
-            headings = np.radians(heading_deg + sign * max_turn_deg * np.minimum(k, held))
-            legs = speed_m_s * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
-            out[name] = np.vstack([position_m, position_m + np.cumsum(legs, axis=0)])
-    return out
-
-
 class UavOnlinePathProblem:
     """The online problem: at every replanning time build a plan under the planning model and solve it.
 
@@ -208,29 +117,30 @@ class UavOnlinePathProblem:
     max_time_s : the mission times out when it has not succeeded by then (a multiple of the step).
     n_points : the dimension of each plan (stations or turns).
     planning : the planning model (default: ``PlanningModel()``, the one that measured best; the paper's
-        is :data:`PAPER_MODEL`); its fields may also be given one by one as keywords
+        is :data:`~.options.PAPER_MODEL`); its fields may also be given one by one as keywords
         (``threat_model="static"``), as the app does, and then replace the model's.
-    **problem_options : passed to every plan problem (yaw unit, start-heading constraint, kernel...).
+    **problem_options : :class:`~.options.PlanOptions` fields, passed to every plan problem (yaw unit,
+        start-heading constraint, kernel...).
     """
 
     def __init__(
         self,
         scenario: Scenario,
-        control_period_s: float = 1.0,
-        max_time_s: float = 300.0,
-        n_points: int = 9,
+        control_period_s: float = MissionOptions.control_period_s,
+        max_time_s: float = MissionOptions.max_time_s,
+        n_points: int = MissionOptions.n_points,
         *,
         planning: PlanningModel | None = None,
         **problem_options: Any,
     ) -> None:
         dt = scenario.time_step_s
-        if not _real(control_period_s) or not 0 < control_period_s < math.inf \
+        if not is_real(control_period_s) or not 0 < control_period_s < math.inf \
                 or abs(control_period_s / dt - round(control_period_s / dt)) > 1e-9:
             raise ValueError(f"control_period_s={control_period_s}: must be a positive multiple of {dt} s")
-        if not _real(max_time_s) or not 0 < max_time_s < math.inf \
+        if not is_real(max_time_s) or not 0 < max_time_s < math.inf \
                 or abs(max_time_s / dt - round(max_time_s / dt)) > 1e-9:
             raise ValueError(f"max_time_s={max_time_s}: must be a positive finite multiple of {dt} s")
-        if isinstance(n_points, bool) or not _real(n_points) or int(n_points) != n_points or n_points < 1:
+        if isinstance(n_points, bool) or not is_real(n_points) or int(n_points) != n_points or n_points < 1:
             raise ValueError(f"n_points={n_points!r}: must be a positive integer")
         self.scenario = scenario
         self.control_period_s = float(control_period_s)
@@ -242,7 +152,7 @@ class UavOnlinePathProblem:
         self.planning = replace(planning or PlanningModel(), **chosen)
         self.threat_margin_m = self.planning.threat_margin_m
         self.problem_options = dict(problem_options)
-        self.max_turn_deg = float(self.problem_options.get("max_turn_deg", 30.0))
+        self.max_turn_deg = float(self.problem_options.get("max_turn_deg", PlanOptions.max_turn_deg))
         self.guidance = PursuitGuidance(self.max_turn_deg)
         # Fail on bad options now rather than at the first replan, and load the compiled kernel now so
         # that compilation is not charged to the first plan's wall time.
@@ -470,20 +380,13 @@ class _Flight:
         return np.vstack([self.pos[0], ahead]) if len(ahead) else np.vstack([self.pos[0], self.path[-1:]])
 
     def _safest(self, problem: PlanProblem, plan: NDArray[np.float64]) -> tuple[str, NDArray[np.float64]]:
-        """The plan if it is clear over the fallback window under the fallback's threat model, else the
-        least violating of it and the evasive manoeuvres over that window (the plan wins ties)."""
+        """The plan, or what the fallback flies instead (checked under the fallback's threat model)."""
         m = self.mission
         pm = m.planning
         if pm.fallback_threat_model not in (None, problem.threat_model):
             problem = m.instance(self.pos, self.vel, self.heading[0], self.t, pm.fallback_threat_model)
-        if path_violation(problem, [plan], pm.fallback_horizon_s)[0] == 0.0:
-            return "plan", plan
-        candidates = {"plan": plan, **evasive_manoeuvres(self.pos[0], float(self.heading[0]), self.speeds[0],
-                                                         m.max_turn_deg, pm.fallback_horizon_s)}
-        names = list(candidates)
-        viol = path_violation(problem, [candidates[k] for k in names], pm.fallback_horizon_s)
-        best = names[int(np.argmin(viol))]  # argmin keeps the first of equals: the plan
-        return best, candidates[best]
+        return fallback.safest(problem, plan, self.pos[0], float(self.heading[0]), self.speeds[0],
+                               m.max_turn_deg, pm.fallback_horizon_s)
 
     def turn_enemies(self) -> None:
         """Enemies change course every turn interval before the next step (docs/problem.md, section 2)."""
@@ -563,33 +466,3 @@ class _Flight:
             planning=asdict(self.mission.planning), first_plan=self.first_plan,
             first_problem=self.first_problem,
         )
-
-
-def path_violation(problem: PlanProblem, paths_m: list[NDArray[np.float64]],
-                   horizon_s: float) -> NDArray[np.float64]:
-    """Threat and airspace violation of world paths over their first ``horizon_s`` seconds of flight
-    under ``problem``'s threat model (each path continued straight past its end), shape ``(len(paths),)``.
-
-    The same normalised excesses as the plan's violation: ``(r - d) / r`` per segment and threat inside a
-    disk, distance outside the airspace over its half width per waypoint.
-    """
-    speed = problem.speed_m_s
-    reach = speed * horizon_s
-    vel = problem.threat_velocities_m_s
-    if problem.threat_model == "static":
-        vel = 0.0 * vel
-    tiny = np.finfo(float).tiny
-    out = np.zeros(len(paths_m))
-    for k, path in enumerate(paths_m):
-        seg = np.diff(path, axis=0)
-        cum = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
-        # the path's own vertices inside the horizon, one point a second, and the horizon's end
-        arcs = np.union1d(cum[cum < reach], np.linspace(0.0, reach, int(math.ceil(horizon_s)) + 1))
-        pts = np.stack([point_at(path, float(a)) for a in arcs])
-        d = kernel_numpy.segment_threat_distances(
-            pts[None, :, 0], pts[None, :, 1], arcs[None] / speed, problem.threats, vel,
-            problem.cost_params.deviation, problem.cost_params.threat_mode)[:, 0]
-        r = problem.threats[:, 2:3]
-        out[k] = np.where(d <= r, np.maximum((r - d) / r, tiny), 0.0).sum()
-        out[k] += (models.outside_distance_m(pts, problem.half_width_m) / problem.half_width_m).sum()
-    return out

@@ -23,9 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 from . import geometry, kernel_numpy
 from .kernel_numpy import CostParams
 from .models import THREAT_MODELS, EnemyTurnRule, outside_distance_m, turn_deviation_table
+from .options import KERNELS, PlanOptions
 
-YAW_UNITS = ("deg", "rad")
-KERNELS = ("auto", "numpy", "numba")
 _MODE = {"static": kernel_numpy.STATIC, "predicted": kernel_numpy.MOVING, "robust": kernel_numpy.ROBUST}
 
 
@@ -101,26 +100,27 @@ class PlanProblem:
         speed_m_s: float = 200.0,
         enemy_turns: EnemyTurnRule | None = None,
         robust_horizon_s: float | None = None,
-        yaw_unit: str = "deg",
-        start_heading_constraint: bool = True,
-        normalized: bool = False,
+        yaw_unit: str = PlanOptions.yaw_unit,
+        start_heading_constraint: bool = PlanOptions.start_heading_constraint,
+        normalized: bool = PlanOptions.normalized,
         half_width_m: float = 10_000.0,
-        max_turn_deg: float = 30.0,
-        min_segment_m: float = 500.0,
-        weights: Sequence[float] = (0.2, 0.3, 0.5),
-        distance_floor_m: float = 1e-3,
-        kernel: str = "auto",
+        max_turn_deg: float = PlanOptions.max_turn_deg,
+        min_segment_m: float = PlanOptions.min_segment_m,
+        weights: Sequence[float] = PlanOptions.weights,
+        distance_floor_m: float = PlanOptions.distance_floor_m,
+        kernel: str = PlanOptions.kernel,
     ) -> None:
         if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer, float)) \
                 or int(n_points) != n_points or n_points < 1:
             raise ValueError(f"n_points={n_points!r}: must be a positive integer")
-        if yaw_unit not in YAW_UNITS:
-            raise ValueError(f"yaw_unit={yaw_unit!r}: allowed values are {', '.join(YAW_UNITS)}")
+        # the options' own checks (one home for their defaults and their rules)
+        opts = PlanOptions(yaw_unit=yaw_unit, start_heading_constraint=start_heading_constraint,
+                           normalized=normalized, max_turn_deg=max_turn_deg, min_segment_m=min_segment_m,
+                           weights=weights,
+                           distance_floor_m=distance_floor_m, kernel=kernel)
         if threat_model not in THREAT_MODELS:
             raise ValueError(f"threat_model={threat_model!r}: allowed values are {', '.join(THREAT_MODELS)}")
-        w = np.asarray(weights, dtype=float)
-        if w.shape != (3,) or not np.all(np.isfinite(w)):
-            raise ValueError(f"weights={weights!r}: must be three finite numbers (turn, length, threat)")
+        w = np.asarray(opts.weights, dtype=float)
         self.half_width_m = _positive("half_width_m", half_width_m)
         self.start = _finite_point("start", start)
         self.target = _finite_point("target", target)
@@ -158,9 +158,8 @@ class PlanProblem:
             robust_horizon_s = _positive("robust_horizon_s", robust_horizon_s)
         self.robust_horizon_s = robust_horizon_s
         self.n_points = int(n_points)
-        max_turn_deg = _positive("max_turn_deg", max_turn_deg)
-        min_segment_m = _positive("min_segment_m", min_segment_m)
-        distance_floor_m = _positive("distance_floor_m", distance_floor_m)
+        max_turn_deg, min_segment_m = float(opts.max_turn_deg), float(opts.min_segment_m)
+        distance_floor_m = float(opts.distance_floor_m)
         self.length_m = float(np.hypot(*(self.target - self.start)))
         if self.length_m <= 0.0:
             raise ValueError("start and target coincide: there is no path to plan")
