@@ -43,4 +43,4 @@ hydra:
       and one line naming it. Documentation: docs/ (mkdocs serve).
   callbacks:
     progress:
-      _target_: metaopt.sweep.ProgressCallback
+      _target_: metaopt.app.progress.ProgressCallback

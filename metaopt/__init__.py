@@ -25,21 +25,27 @@ from metaopt.registry import (
     optimizer_class,
     problem_class,
     register,
+    register_preset,
     register_problem,
+    register_task,
 )
 from metaopt.runs import save_run
+from metaopt.task import Metric, StaticTask, Task
 
 __all__ = [
     "Budget",
     "ConfigError",
     "Evaluator",
     "History",
+    "Metric",
     "OptimizeResult",
     "Optimizer",
     "Problem",
     "ProblemError",
     "Progress",
     "Ranking",
+    "StaticTask",
+    "Task",
     "available",
     "available_problems",
     "make",
@@ -47,7 +53,9 @@ __all__ = [
     "optimizer_class",
     "problem_class",
     "register",
+    "register_preset",
     "register_problem",
+    "register_task",
     "save_run",
 ]
 __version__ = "0.1.0"

@@ -1,7 +1,7 @@
-"""``python -m metaopt``: see :mod:`metaopt.cli` (kept there, in an importable module, so that worker
+"""``python -m metaopt``: see :mod:`metaopt.app.cli` (kept there, in an importable module, so that worker
 processes of a sweep import the task function rather than rebuild it)."""
 
-from metaopt.cli import main
+from metaopt.app.cli import main
 
 if __name__ == "__main__":
     main()

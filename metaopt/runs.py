@@ -8,12 +8,13 @@ reports them like any sweep.
 ...                      seed=seed, budget=metaopt.Budget(max_evaluations=2000))
 >>> # then: python -m metaopt.report runs
 
-The files are written by :mod:`metaopt.run_files` (the format the report reads).
+A static problem's result is written by :mod:`metaopt.run_files`; any other result by the registered
+task that takes it (:meth:`metaopt.task.Task.save`: the UAV mission's ``MissionResult``).
 """
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,14 +23,17 @@ from metaopt.core import Budget, ConfigError, Optimizer, OptimizeResult
 
 def run_meta(optimizer: Optimizer, problem_name: str, seed: int, scenario_seed: int = 0,
              budget: Budget | None = None, deadline_s: float | None = None,
-             reference_lower_bound: bool = False) -> dict[str, Any]:
+             reference_lower_bound: bool = False, task: str = "static",
+             problem_params: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """What result.json records of a run's settings (the app and :func:`save_run` alike)."""
     b = budget or Budget()
     return {
         "optimizer": optimizer.name,
         "seed": int(seed),
         "scenario_seed": int(scenario_seed),
+        "task": task,
         "problem": problem_name,
+        "problem_params": dict(problem_params or {}),
         "constraint_rule": optimizer.constraint_rule,
         "reference_lower_bound": bool(reference_lower_bound),
         "optimizer_params": optimizer.params(),
@@ -39,16 +43,19 @@ def run_meta(optimizer: Optimizer, problem_name: str, seed: int, scenario_seed: 
 
 
 def save_run(out_dir: str | Path, result: Any, problem: Any, *, problem_name: str, optimizer: Optimizer,
-             seed: int, scenario_seed: int = 0, budget: Budget | None = None) -> dict[str, Any]:
+             seed: int, scenario_seed: int = 0, budget: Budget | None = None,
+             problem_params: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Write ``result`` into ``out_dir`` as a job directory of a sweep; returns result.json's content.
 
     ``result`` is an :class:`~metaopt.OptimizeResult` of ``problem`` (a static problem: result.json and
-    convergence.csv) or the :class:`~metaopt.problems.uav.MissionResult` of ``problem.run`` (a mission: every
-    mission file). ``optimizer``, ``seed``, ``scenario_seed`` and ``budget`` are what the run used (the
-    report pairs runs by the seeds and groups them by ``problem_name``). A run of ``problem_name`` made
-    from the command line and one saved here are reported alike.
+    convergence.csv), or what a registered task's own run returns with the object that ran it (the UAV
+    mission's ``MissionResult`` and its ``UavOnlinePathProblem``: every mission file). ``optimizer``,
+    ``seed``, ``scenario_seed``, ``budget`` and ``problem_params`` are what the run used (the report pairs
+    runs by the seeds and groups them by the problem). A run of ``problem_name`` made from the command line
+    and one saved here are reported alike.
     """
     from metaopt import run_files
+    from metaopt.registry import task_classes
 
     if not isinstance(optimizer, Optimizer):
         raise ConfigError(f"optimizer={optimizer!r}: must be the metaopt.Optimizer that made the result")
@@ -57,11 +64,14 @@ def save_run(out_dir: str | Path, result: Any, problem: Any, *, problem_name: st
     for name, value in (("seed", seed), ("scenario_seed", scenario_seed)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ConfigError(f"{name}={value!r}: must be an integer >= 0")
-    meta = {**run_meta(optimizer, problem_name, seed, scenario_seed, budget), "saved_by": "metaopt.save_run"}
+    meta = {**run_meta(optimizer, problem_name, seed, scenario_seed, budget, problem_params=problem_params),
+            "saved_by": "metaopt.save_run"}
     out = Path(out_dir)
     if isinstance(result, OptimizeResult):
         return run_files.write_static(out, result, problem, meta)
-    if dataclasses.is_dataclass(result) and hasattr(result, "outcome") and hasattr(problem, "scenario"):
-        return run_files.write_mission(out, result, problem.scenario, meta)
-    raise ConfigError(f"result: a {type(result).__name__}; expected a metaopt.OptimizeResult, or a "
-                      "MissionResult with its mission as problem")
+    for name, task in task_classes().items():
+        summary = task.save(out, result, problem, {**meta, "task": name})
+        if summary is not None:
+            return summary
+    raise ConfigError(f"result: a {type(result).__name__}; expected a metaopt.OptimizeResult, or what a "
+                      f"registered task runs ({', '.join(sorted(task_classes()))}) with its problem")

@@ -114,6 +114,16 @@ def random_rotation(dim: int, rng: np.random.Generator) -> Array:
     return q
 
 
+@dataclass(frozen=True)
+class FunctionOptions:
+    """The parameters of every benchmark function, with their defaults (``problem=NAME`` takes them)."""
+
+    dim: int = 10
+    shifted: bool = False
+    rotated: bool = False
+    instance_seed: int = 0
+
+
 class BenchmarkFunction:
     """One benchmark function instance (see the module docstring for the definitions).
 
@@ -131,8 +141,8 @@ class BenchmarkFunction:
     """
 
     def __init__(
-        self, name: str, dim: int = 10, *, shifted: bool = False, rotated: bool = False,
-        instance_seed: int = 0,
+        self, name: str, dim: int = FunctionOptions.dim, *, shifted: bool = FunctionOptions.shifted,
+        rotated: bool = FunctionOptions.rotated, instance_seed: int = FunctionOptions.instance_seed,
     ) -> None:
         if not (isinstance(name, str) and name in FUNCTIONS):
             raise ValueError(f"name={name!r}: allowed values are {', '.join(FUNCTIONS)}")
@@ -195,7 +205,8 @@ def _check_whole(name: str, value: object, minimum: int) -> None:
         raise ValueError(f"{name}={value!r}: must be an integer >= {minimum}")
 
 
-def make_function(name: str, dim: int = 10, shifted: bool = False, rotated: bool = False,
-                  instance_seed: int = 0) -> BenchmarkFunction:
+def make_function(name: str, dim: int = FunctionOptions.dim, shifted: bool = FunctionOptions.shifted,
+                  rotated: bool = FunctionOptions.rotated,
+                  instance_seed: int = FunctionOptions.instance_seed) -> BenchmarkFunction:
     """Build the benchmark function ``name`` (the keyword arguments of ``problem=NAME``)."""
     return BenchmarkFunction(name, dim, shifted=shifted, rotated=rotated, instance_seed=instance_seed)

@@ -306,7 +306,7 @@ def test_convergence(name, fn, dim, budget, precision, precision_x):
 @pytest.mark.parametrize("name", NAMES)
 def test_paper_t0_feasible_plan(name):
     """The static UAV plan at t = 0: a feasible plan close to the bound of docs/problem.md section 11 (about 7850)."""
-    from metaopt.catalog import make_static
+    from metaopt import make_problem as make_static
 
     p = make_static("paper_t0")
     res = metaopt.make(name).minimize(p, Budget(max_evaluations=15_000), 0)

@@ -1,4 +1,4 @@
-"""The clairvoyant ceiling (issue 10, section 1): the search, its replay, and ``python -m metaopt.ceiling``."""
+"""The clairvoyant ceiling (issue 10, section 1): the search, its replay, and ``python -m metaopt.uav.ceiling``."""
 
 import json
 import math
@@ -20,7 +20,7 @@ from metaopt.problems.uav.geometry import wrap_deg
 from metaopt.problems.uav.simulation import Track, closest_approach, fly_straight, move_reflecting
 
 import metaopt
-from metaopt import ceiling as cli
+from metaopt.uav import ceiling as cli
 
 COARSE = CeilingSettings(cell_m=200.0)
 
@@ -352,7 +352,7 @@ def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys
     with pytest.raises(SystemExit) as e:
         cli.main([*args, "--out", str(out)])
     err = capsys.readouterr().err
-    assert e.value.code == 2 and err.startswith("metaopt.ceiling: error: ") and match in err
+    assert e.value.code == 2 and err.startswith("metaopt.uav.ceiling: error: ") and match in err
     assert err.count("\n") == 1
     assert not out.exists()
 
@@ -364,5 +364,5 @@ def test_cli_unwritable_out_exits_2_with_one_line(tmp_path, capsys):
         with pytest.raises(SystemExit) as e:
             cli.main(["--scenario-seeds", "0", "--out", str(out)])
         err = capsys.readouterr().err
-        assert e.value.code == 2 and err.startswith("metaopt.ceiling: error: --out") and err.count("\n") == 1
+        assert e.value.code == 2 and err.startswith("metaopt.uav.ceiling: error: --out") and err.count("\n") == 1
     assert blocker.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]

@@ -325,7 +325,7 @@ def test_optimizer_under_a_tiny_budget_still_bounds():
 
 
 def test_mission_reference_gives_every_plan_a_bound(tmp_path):
-    from metaopt.run_files import write_mission
+    from metaopt.uav.run_files import write_mission
 
     mission = UavOnlinePathProblem(Scenario.paper(), max_time_s=3.0, planning=PAPER_MODEL)
     res = mission.run(metaopt.make("wpa", pack_size=10, max_iterations=3), seed=0,

@@ -14,7 +14,7 @@ from conftest import ConstrainedSphere, RecordingProxy, Sphere
 import metaopt
 from metaopt import Budget, ConfigError, Evaluator, Ranking
 from metaopt.core import BudgetExhausted
-from metaopt.registry import _REGISTRY
+from metaopt.registry import _OPTIMIZERS as _REGISTRY
 
 # --- Ranking -------------------------------------------------------------------------------------------
 

@@ -28,7 +28,7 @@ def _blocks(kind: str) -> list[str]:
 def test_the_page_shows_the_example_files_as_they_are():
     text = PAGE.read_text()
     names = re.findall(r"<!-- BEGIN EXAMPLE (\S+) -->", text)
-    assert names == ["docs/examples/my_optimizer.py", "docs/examples/my_problem.py"]
+    assert names == ["docs/examples/my_optimizer.py", "docs/examples/my_problem.py", "docs/examples/my_task.py"]
     for name in names:
         begin = f"<!-- BEGIN EXAMPLE {name} -->\n```python\n"
         block = text[text.index(begin) + len(begin):text.index("```\n<!-- END EXAMPLE -->", text.index(begin))]
@@ -73,6 +73,32 @@ def test_example_problem_is_registered_and_checks_its_parameters():
         metaopt.make_problem("my_function", dim=0)
     with pytest.raises(metaopt.ConfigError, match="dimm: not a parameter of problem 'my_function'"):
         metaopt.make_problem("my_function", dimm=3)
+
+
+def test_example_task_runs_writes_reads_back_and_reports(tmp_path):
+    """The user's task through the whole seam: registered, built by its problem, run, its own file read
+    back, derived, described, and reported with its own metric."""
+    import metaopt
+    import metaopt.report as report
+    from metaopt.registry import task_class, task_for
+
+    _load(EXAMPLES / "my_task.py")
+    task = metaopt.make_problem("moving_sphere", dim=2, stages=3)
+    assert isinstance(task, metaopt.Task) and task_class("tracking") is type(task)
+    for seed in (0, 1, 2):
+        for name in ("de", "pso"):
+            out = tmp_path / "sweep" / f"{name}_{seed}"
+            summary = task.run(metaopt.make(name), metaopt.Budget(max_evaluations=200), seed, 7, out,
+                               {"optimizer": name, "seed": seed, "scenario_seed": 7, "task": "tracking",
+                                "problem": "moving_sphere"})
+    assert task_for(summary) is type(task) and summary["mean_error"] >= 0
+    run = task_for(summary).read_run(out)
+    assert len(run.tables["stages.csv"]) == 3 and run.convergence is not None
+    assert task.describe(summary).startswith("mean error")
+    df = report.load(tmp_path / "sweep")
+    assert set(df["kind"]) == {"tracking"} and df["mean_error"].notna().all()
+    with pytest.raises(ValueError, match="stages=0"):
+        metaopt.make_problem("moving_sphere", stages=0)
 
 
 SMALL = ["budget.max_evaluations=300", "output.plots=false"]

@@ -25,9 +25,10 @@ from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf
 
 import metaopt
-from metaopt import ConfigError, sweep
-from metaopt.app import build_job
-from metaopt.config import register_configs
+from metaopt import ConfigError, registry
+from metaopt.app import cli, errors, expand, plugins, progress
+from metaopt.app.job import build_job
+from metaopt.app.schema import register_configs
 
 register_configs()
 
@@ -111,15 +112,15 @@ BAD_VALUES = [
     ("reference.lower_bound=true problem.threat_model=robust", "threat_model=static only"),
     ("reference.lower_bound=true problem.threat_model=predicted", "threat_model=static only"),
     ("reference.lower_bound=true problem.encoding=heading", "encoding=equal_step only"),
-    ("reference.lower_bound=true problem=sphere", "problem=sphere is not a mission"),
-    ("reference.lower_bound=true problem=paper_t0", "problem=paper_t0 is not a mission"),
+    ("reference.lower_bound=true problem=sphere", "problem=sphere: task 'static' has no reference"),
+    ("reference.lower_bound=true problem=paper_t0", "problem=paper_t0: task 'static' has no reference"),
     # tuning
     ("tune.metric=nope", "tune.metric='nope'"),
     ("tune.metric=success problem=sphere", "tune.metric='success'"),
     ("tune.metric=gap_to_optimum", "tune.metric='gap_to_optimum'"),
-    ("tune.metric=t0_gap problem=sphere", "needs a UAV plan problem"),
+    ("tune.metric=t0_gap problem=sphere", "needs a problem with a literal cost"),
     ("tune.metric=t0_gap problem=paper_t0", "needs tune.lower_bound=NUMBER"),
-    ("tune.metric=t0_gap", "or reference.lower_bound=true"),
+    ("tune.metric=t0_gap", "reference.lower_bound=true"),
     ("tune.metric=objective tune.lower_bound=nan", "tune.lower_bound=nan"),
     ("tune.metric=objective tune.lower_bound=-1", "tune.lower_bound=-1"),
     ("tune.metric=objective tune.lower_bound=inf", "tune.lower_bound=inf"),
@@ -154,7 +155,7 @@ def test_good_values_build():
     job = build_job(_compose(["+optimizer=de", "budget.evaluations_per_plan=50", "problem.max_time_s=3",
                               "problem.threat_model=robust", "problem.horizon_m=4000"]))
     assert job.budget.max_evaluations == 50 and job.meta["budget"]["max_evaluations"] == 50
-    assert job.mission.planning.threat_model == "robust" and job.mission.planning.horizon_m == 4000.0
+    assert job.task.mission.planning.threat_model == "robust" and job.task.mission.planning.horizon_m == 4000.0
 
 
 def test_every_planning_model_field_is_a_problem_key_with_the_models_default():
@@ -167,22 +168,21 @@ def test_every_planning_model_field_is_a_problem_key_with_the_models_default():
         cfg = _compose(["+optimizer=de", f"problem={preset}"])
         for f in dataclasses.fields(PlanningModel):
             assert f.name in cfg.problem, (preset, f.name)
-        mission = build_job(cfg).mission
+        mission = build_job(cfg).task.mission
         assert dataclasses.asdict(mission.planning) == {
             f.name: cfg.problem[f.name] for f in dataclasses.fields(PlanningModel)}
 
 
-def test_presets_keep_their_keys_and_values():
-    """conf/problem/*.yaml hold the presets' values; the schema adds keys, never changes theirs."""
-    import yaml
-
-    root = Path(__file__).resolve().parents[1] / "conf" / "problem"
-    for path in root.glob("*.yaml"):
-        data = yaml.safe_load(path.read_text())
-        data.pop("defaults")
-        cfg = _compose(["+optimizer=de", f"problem={path.stem}"])
+def test_every_problem_composes_to_its_registered_defaults():
+    """problem=NAME, for every registered problem and preset, composes to the defaults the registry holds
+    (one home for each default: the parameter dataclass, or the preset's values)."""
+    register_configs()  # problems that other tests' plug-ins registered in this process too
+    for name in metaopt.available_problems():
+        cfg = _compose(["+optimizer=de", f"problem={name}"])
         got = OmegaConf.to_container(cfg.problem)
-        assert {k: got[k] for k in data} == data, path.name
+        assert got.pop("name") == name
+        want = {k: list(v) if isinstance(v, tuple) else v for k, v in registry.problem_defaults(name).items()}
+        assert got == want, name
 
 
 # --- 2. what composition refuses -----------------------------------------------------------------------
@@ -198,7 +198,7 @@ def test_presets_keep_their_keys_and_values():
     (["+optimizer=de", "problem.horizon_m=abc"], ["horizon_m", "abc"]),
 ])
 def test_composition_errors_are_one_line_with_a_hint(argv, needles):
-    from metaopt.cli import one_line
+    from metaopt.app.errors import hydra_message as one_line
 
     with pytest.raises(Exception) as info:
         _compose(argv)
@@ -285,10 +285,10 @@ def test_plugins_load_once_per_process(tmp_path, monkeypatch):
 
     path = tmp_path / "counted.py"
     path.write_text(COUNTING)
-    monkeypatch.setenv(sweep.PLUGINS_ENV, f"{path}, {path}")
+    monkeypatch.setenv(plugins.PLUGINS_ENV, f"{path}, {path}")
     before = getattr(builtins, "metaopt_plugin_runs", 0)
-    sweep.load_plugins()
-    sweep.load_plugins()  # a second job in the same worker
+    plugins.load_plugins()
+    plugins.load_plugins()  # a second job in the same worker
     assert builtins.metaopt_plugin_runs == before + 1
     assert metaopt.make_problem("plugin_counted").dim == 2
 
@@ -296,20 +296,20 @@ def test_plugins_load_once_per_process(tmp_path, monkeypatch):
 def test_a_broken_plugin_is_not_left_half_loaded(tmp_path, monkeypatch):
     path = tmp_path / "broken.py"
     path.write_text("raise RuntimeError('broken plugin')\n")
-    monkeypatch.setenv(sweep.PLUGINS_ENV, str(path))
+    monkeypatch.setenv(plugins.PLUGINS_ENV, str(path))
     for _ in range(2):  # the next job sees the same error, not a silently empty module
-        with pytest.raises(RuntimeError, match="broken plugin"):
-            sweep.load_plugins()
+        with pytest.raises(plugins.PluginError, match="broken plugin"):
+            plugins.load_plugins()
 
 
 def test_missing_plugin_and_relative_paths(tmp_path, monkeypatch):
-    monkeypatch.setenv(sweep.PLUGINS_ENV, str(tmp_path / "nope.py"))
-    with pytest.raises(FileNotFoundError, match="nope.py"):
-        sweep.load_plugins()
+    monkeypatch.setenv(plugins.PLUGINS_ENV, str(tmp_path / "nope.py"))
+    with pytest.raises(plugins.PluginError, match="nope.py"):
+        plugins.load_plugins()
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv(sweep.PLUGINS_ENV, "rel.py,json")
-    sweep.absolute_plugin_paths()
-    assert os.environ[sweep.PLUGINS_ENV] == f"{tmp_path / 'rel.py'},json"
+    monkeypatch.setenv(plugins.PLUGINS_ENV, "rel.py,json")
+    plugins.absolute_plugin_paths()
+    assert os.environ[plugins.PLUGINS_ENV] == f"{tmp_path / 'rel.py'},json"
 
 
 # --- 5. sweeps before they run, and their log ----------------------------------------------------------
@@ -325,23 +325,23 @@ def _master(args):
 
 
 def test_job_overrides_follow_the_basic_sweeper():
-    jobs = sweep.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(3)", "problem.max_time_s=2"]))
+    jobs = expand.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(3)", "problem.max_time_s=2"]))
     assert len(jobs) == 6 and jobs[0] == ["+optimizer=wpa", "seed=0", "problem.max_time_s=2"]
-    exp = sweep.job_overrides(_master(["+experiment=compare", "scenario_seed=0,1"]))
+    exp = expand.job_overrides(_master(["+experiment=compare", "scenario_seed=0,1"]))
     assert len(exp) == 12  # 6 optimizers from the experiment's params x the command line's 2 seeds
-    assert sweep.sweep_size(_master(["+experiment=compare"])) == 60
+    assert expand.sweep_size(_master(["+experiment=compare"])) == 60
 
 
 def test_tuning_sweeps_check_both_ends_of_every_interval():
     master = _master(["+experiment=tune_de"])
-    jobs = sweep.job_overrides(master)
+    jobs = expand.job_overrides(master)
     assert sorted(j[0] for j in jobs) == ["optimizer.mutation=0.1"] * 2 + ["optimizer.mutation=1.0"] * 2
-    assert sweep.sweep_size(master) == 40  # n_trials
+    assert expand.sweep_size(master) == 40  # n_trials
 
 
 def test_representatives_cover_every_config_and_every_seed_value():
-    jobs = sweep.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(10)", "scenario_seed=0,1"]))
-    reps = sweep.representatives(jobs)
+    jobs = expand.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(10)", "scenario_seed=0,1"]))
+    reps = expand.representatives(jobs)
     assert len(jobs) == 40 and len(reps) < 15
     assert {j[0] for j in reps} == {"+optimizer=wpa", "+optimizer=iwpa"}
     assert {o for j in reps for o in j if o.startswith(("seed=", "scenario_seed="))} == \
@@ -349,10 +349,10 @@ def test_representatives_cover_every_config_and_every_seed_value():
 
 
 def test_sweep_log_lines_and_an_unwritable_log(tmp_path):
-    assert sweep.record_job(tmp_path, 3, "failed", ["+optimizer=de", "seed=1"], "a\tb\nc")
-    (line,) = (tmp_path / sweep.SWEEP_LOG).read_text().splitlines()
+    assert progress.record_job(tmp_path, 3, "failed", ["+optimizer=de", "seed=1"], "a\tb\nc")
+    (line,) = (tmp_path / progress.SWEEP_LOG).read_text().splitlines()
     assert line.split("\t")[1:] == ["3", "failed", "+optimizer=de seed=1", "a b c"]
-    assert not sweep.record_job(tmp_path / "missing" / "dir", 1, "finished", [], "x")
+    assert not progress.record_job(tmp_path / "missing" / "dir", 1, "finished", [], "x")
 
 
 @pytest.mark.parametrize("exc, needle", [
@@ -361,7 +361,7 @@ def test_sweep_log_lines_and_an_unwritable_log(tmp_path):
     (RuntimeError("two\nlines"), "RuntimeError: two"),
 ])
 def test_one_line_reasons(exc, needle):
-    line = sweep.one_line(exc)
+    line = errors.one_line(exc, typed=True)
     assert "\n" not in line and line.startswith(needle)
 
 
@@ -372,7 +372,7 @@ def test_one_line_reason_names_the_cause_of_a_wrapped_error():
         except OSError as e:
             raise ValueError("Unable to configure handler 'file'") from e
     except ValueError as e:
-        assert "IsADirectoryError" in sweep.one_line(e) and "metaopt.log" in sweep.one_line(e)
+        assert "IsADirectoryError" in errors.one_line(e, typed=True) and "metaopt.log" in errors.one_line(e, typed=True)
 
 
 # --- 6. places that cannot be written ------------------------------------------------------------------
@@ -380,12 +380,12 @@ def test_one_line_reason_names_the_cause_of_a_wrapped_error():
 
 def test_writable_probe(tmp_path):
     (tmp_path / "file").write_text("x")
-    assert sweep.writable(tmp_path) is None
-    assert sweep.writable(tmp_path / "new" / "deeper") is None
+    assert cli.writable(tmp_path) is None
+    assert cli.writable(tmp_path / "new" / "deeper") is None
     assert not (tmp_path / "new").exists()  # nothing is left behind
-    assert "is not a directory" in sweep.writable(tmp_path / "file")
-    assert "is not a directory" in sweep.writable(tmp_path / "file" / "sub")
-    assert sweep.writable(Path("/proc/metaopt_test")) is not None  # no file can be created in /proc
+    assert "is not a directory" in cli.writable(tmp_path / "file")
+    assert "is not a directory" in cli.writable(tmp_path / "file" / "sub")
+    assert cli.writable(Path("/proc/metaopt_test")) is not None  # no file can be created in /proc
 
 
 def _run(args, cwd):
@@ -518,9 +518,10 @@ STATIC = {"objective": 4.0, "feasible": True, "optimum_value": 0.0, "paper_cost"
     ({**STATIC, "objective": None}, "objective", None, math.inf),
 ])
 def test_metric_values(summary, metric, bound, expected):
-    from metaopt.tune import metric_value
+    from metaopt.app.tune import metric_value
+    from metaopt.registry import task_for
 
-    assert metric_value(summary, metric, bound) == pytest.approx(expected)
+    assert metric_value(summary, metric, task_for(summary), bound) == pytest.approx(expected)
 
 
 @pytest.mark.parametrize("summary, metric, bound", [
@@ -529,7 +530,8 @@ def test_metric_values(summary, metric, bound, expected):
     ({**STATIC, "optimum_value": None}, "gap_to_optimum", None),
 ])
 def test_undefined_metrics_fail_the_job_with_the_reason(summary, metric, bound):
-    from metaopt.tune import metric_value
+    from metaopt.app.tune import metric_value
+    from metaopt.registry import task_for
 
     with pytest.raises(ValueError, match=metric):
-        metric_value(summary, metric, bound)
+        metric_value(summary, metric, task_for(summary), bound)

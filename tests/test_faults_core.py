@@ -8,7 +8,7 @@ Grouped by boundary:
    the problem; properties (hypothesis) over every optimizer of ``metaopt.available()``;
 2. budgets and the arguments of ``minimize``;
 3. optimizer parameters (generic over every registered optimizer, then per optimizer);
-4. the benchmark functions and the static problem catalog.
+4. the benchmark functions and the problem registry.
 
 Self-contained: the problems used here are defined here.
 """
@@ -25,10 +25,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from metaopt.problems.functions import BenchmarkFunction
+from metaopt.problems.functions import FUNCTIONS, BenchmarkFunction
+from metaopt.problems.uav import paper_t0
 
 import metaopt
-from metaopt import Budget, ConfigError, Evaluator, ProblemError, Ranking, catalog
+from metaopt import Budget, ConfigError, Evaluator, ProblemError, Ranking, make_problem, registry
 from metaopt.constraints import RULES
 from metaopt.core import check_number
 
@@ -87,7 +88,7 @@ def faulty(base, corrupt=None, **overrides):
 
 @functools.lru_cache(maxsize=1)
 def _uav_plan():
-    return catalog.paper_t0()
+    return paper_t0()
 
 
 def base_problem(name: str):
@@ -732,18 +733,18 @@ def test_benchmark_function_nan_point_gives_nan_in_its_row_only():
 ])
 def test_catalog_refuses_unknown_problems_and_parameters(name, params, needle):
     with pytest.raises(ValueError) as info:
-        catalog.make_static(name, **params)
+        make_problem(name, **params)
     one_line(info, needle)
 
 
-@pytest.mark.parametrize("name", sorted(catalog.FUNCTION_PROBLEMS))
+@pytest.mark.parametrize("name", sorted(FUNCTIONS))
 def test_catalog_functions_refuse_dim_zero(name):
     with pytest.raises(ValueError) as info:
-        catalog.make_static(name, dim=0)
+        make_problem(name, dim=0)
     one_line(info, "dim=0")
 
 
 def test_catalog_parameters_match_what_the_problems_take():
-    assert catalog.parameters("sphere") == ("dim", "shifted", "rotated", "instance_seed")
-    p = catalog.make_static("paper_t0", **{"n_points": 5})
-    assert p.dim == 5 and "kernel" in catalog.parameters("paper_t0")
+    assert registry.problem_parameters("sphere") == ("dim", "shifted", "rotated", "instance_seed")
+    p = make_problem("paper_t0", **{"n_points": 5})
+    assert p.dim == 5 and "kernel" in registry.problem_parameters("paper_t0")

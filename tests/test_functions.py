@@ -17,7 +17,7 @@ from metaopt.problems.functions import (
 )
 
 import metaopt
-from metaopt import catalog
+from metaopt import make_problem
 
 NAMES = list(FUNCTIONS)
 FORMS = [(False, False), (True, False), (False, True), (True, True)]
@@ -171,9 +171,9 @@ def test_wrong_shape_is_an_error():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_catalog_entries(name):
-    p = catalog.make_static(name, dim=3, shifted=True, rotated=True, instance_seed=5)
+    p = make_problem(name, dim=3, shifted=True, rotated=True, instance_seed=5)
     assert isinstance(p, BenchmarkFunction) and p.name == name and p.dim == 3 and p.rotated
-    assert "paper_t0" in catalog.STATIC
+    assert "paper_t0" in metaopt.available_problems()
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -181,8 +181,8 @@ def test_hydra_problem_configs(name):
     """``problem=NAME problem.dim=...`` composes against the function schema and builds the problem."""
     from hydra import compose, initialize_config_module
 
-    from metaopt.app import build_job
-    from metaopt.config import register_configs
+    from metaopt.app.job import build_job
+    from metaopt.app.schema import register_configs
 
     register_configs()
     with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
@@ -192,7 +192,8 @@ def test_hydra_problem_configs(name):
         with pytest.raises(Exception, match="dim"):
             compose(config_name="config", overrides=["+optimizer=de", f"problem={name}", "problem.dim=x"])
     job = build_job(cfg)
-    assert job.mission is None and isinstance(job.problem, BenchmarkFunction)
-    assert job.problem.dim == 4 and job.problem.shifted and not job.problem.rotated
+    problem = job.task.probe()
+    assert job.task.name == "static" and isinstance(problem, BenchmarkFunction)
+    assert problem.dim == 4 and problem.shifted and not problem.rotated
     expected = BenchmarkFunction(name, 4, shifted=True, instance_seed=2)
-    np.testing.assert_array_equal(job.problem.optimum_x, expected.optimum_x)
+    np.testing.assert_array_equal(problem.optimum_x, expected.optimum_x)

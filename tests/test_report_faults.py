@@ -19,6 +19,7 @@ from sweep_files import JOBS, write_job, write_static, write_sweep
 
 import metaopt.report as report
 from metaopt import run_files
+from metaopt.uav import run_files as mission_files
 
 BAD = "wpa seed 0"  # the job every case damages: batch/0
 
@@ -191,7 +192,7 @@ def _rewrite(path, fn):
         csv.writer(fh).writerows(rows)
 
 
-COLUMNS = [(f.file_name, c.name) for f in (run_files.TRAJECTORY, run_files.PLANS, run_files.CONVERGENCE)
+COLUMNS = [(f.file_name, c.name) for f in (mission_files.TRAJECTORY, mission_files.PLANS, run_files.CONVERGENCE)
            for c in f.columns if c.required]
 
 
@@ -395,7 +396,7 @@ def test_read_table_names_the_line_and_column(tmp_path, text, needle):
     p = tmp_path / "trajectory.csv"
     p.write_text(text)
     with pytest.raises(run_files.RunFileError) as e:
-        run_files.read_trajectory(p)
+        mission_files.read_trajectory(p)
     assert str(e.value).startswith(str(p)) and needle in str(e.value)
 
 

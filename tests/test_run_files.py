@@ -16,8 +16,11 @@ from metaopt.problems.uav import MissionResult, PlanRecord, Scenario
 from metaopt.problems.uav.scenario import Aircraft
 from PIL import Image
 
-from metaopt import run_figures, run_files
+from metaopt import run_files
 from metaopt.core import History
+from metaopt.uav import figures as run_figures
+from metaopt.uav import run_files as mission_files
+from metaopt.uav.task import MissionTask
 
 SCENARIO = Scenario(uav=Aircraft("uav0", 0.0, 0.0, 0.0, 200.0, 5000.0),
                     target=Aircraft("target", 9000.0, 0.0, 180.0, 100.0, 4000.0),
@@ -54,7 +57,7 @@ def mission(outcome="shot_down", terminal=2.5):
 
 @pytest.fixture
 def run_dir(tmp_path):
-    run_files.write_mission(tmp_path, mission(), SCENARIO, {"optimizer": "wpa", "seed": 3, "scenario_seed": 1,
+    mission_files.write_mission(tmp_path, mission(), SCENARIO, {"optimizer": "wpa", "seed": 3, "scenario_seed": 1,
                                                             "problem": "toy"})
     return tmp_path
 
@@ -63,7 +66,7 @@ def run_dir(tmp_path):
 
 
 def test_mission_files_round_trip_at_full_precision(run_dir):
-    run = run_files.read_run(run_dir)
+    run = MissionTask.read_run(run_dir)
     r = run.result
     assert (r["optimizer"], r["outcome"], r["terminal_time_s"], r["replans"]) == ("wpa", "shot_down", 2.5, 3)
     assert r["first_plan"]["x"] == [0.25, -0.5] and r["first_plan"]["paper_cost"] == 0.2
@@ -85,8 +88,8 @@ def test_mission_files_round_trip_at_full_precision(run_dir):
 
 def test_plan_extras_are_columns_of_their_own(run_dir):
     header = next(csv.reader((run_dir / "plans.csv").open()))
-    assert header == [*run_files.PLANS.names, "lower_bound", "upper_bound"]
-    rp = run_files.read_run(run_dir).replans()
+    assert header == [*mission_files.PLANS.names, "lower_bound", "upper_bound"]
+    rp = MissionTask.read_run(run_dir).replans()
     assert rp["lower_bound"].tolist() == [1000.25, 1001.0, pytest.approx(math.nan, nan_ok=True)]
     assert rp["upper_bound"].iloc[0] == 1300.0 and math.isnan(rp["upper_bound"].iloc[1])
 
@@ -107,7 +110,7 @@ def test_readers_accept_newer_columns_and_older_files(run_dir):
     rows = list(csv.reader((run_dir / "plans.csv").open()))
     with (run_dir / "plans.csv").open("w", newline="") as fh:
         csv.writer(fh).writerows([row[:12] for row in rows])
-    run = run_files.read_run(run_dir)
+    run = MissionTask.read_run(run_dir)
     dev = run.trajectory["bank_angle_deg"]
     assert dev[run.trajectory["aircraft"] == "uav0"].tolist() == [12.5] * 4 and dev.isna().sum() == 8
     assert run.uav == "uav0" and run.target == "target"  # the first two aircraft of the file
@@ -125,7 +128,7 @@ def test_static_files_round_trip(tmp_path):
     run_files.write_static(tmp_path, res, problem, {"optimizer": "de", "seed": 0, "scenario_seed": 0,
                                                     "problem": "sphere"})
     run = run_files.read_run(tmp_path)
-    assert not run.is_mission and run.result["optimum_value"] == 0.0 and run.result["lower_bound"] is None
+    assert not run.tables and run.result["optimum_value"] == 0.0 and run.result["lower_bound"] is None
     assert run.convergence.evaluations.tolist() == [7, 14]
 
 
@@ -133,7 +136,7 @@ def test_static_files_round_trip(tmp_path):
 
 
 def test_clearance_turns_and_positions_at_the_end_by_hand(run_dir):
-    run = run_files.read_run(run_dir)
+    run = MissionTask.read_run(run_dir)
     t, c = run_figures.clearance_series(run)
     assert t.tolist() == [0.0, 1.0, 2.0, 2.5]  # the recorded instants, then the end itself
     expect = [math.hypot(1000 - 200 * s, 500) - 300 for s in (0, 1, 2, 2.5)]
@@ -146,7 +149,7 @@ def test_clearance_turns_and_positions_at_the_end_by_hand(run_dir):
 
 
 def test_mission_figure_has_units_a_legend_per_aircraft_and_the_hit(run_dir):
-    run = run_files.read_run(run_dir)
+    run = MissionTask.read_run(run_dir)
     fig = run_figures.mission_figure(run, panels=3)
     maps, (ax_c, ax_h) = fig.axes[:3], fig.axes[3:5]
     assert all(ax.get_xlabel() == "x (m)" and ax.get_ylabel() == "y (m)" for ax in maps)
@@ -163,7 +166,7 @@ def test_mission_figure_has_units_a_legend_per_aircraft_and_the_hit(run_dir):
 
 
 def test_draw_run_writes_the_figures_and_the_animation(run_dir):
-    written = run_figures.draw_run(run_dir, panels=2, animation=True)
+    written = run_figures.draw_mission(MissionTask.read_run(run_dir), panels=2, animation=True)
     assert [p.name for p in written] == ["mission.png", "mission.gif", "convergence.png"]
     gif = Image.open(run_dir / "mission.gif")
     assert gif.n_frames == 4  # t = 0, 1, 2 and the end at 2.5 s
@@ -174,8 +177,8 @@ def test_draw_run_writes_the_figures_and_the_animation(run_dir):
 def test_the_app_writes_its_files_then_draws_from_them(tmp_path):
     from hydra import compose, initialize_config_module
 
-    from metaopt.app import build_job, run_job
-    from metaopt.config import register_configs
+    from metaopt.app.job import build_job, run_job
+    from metaopt.app.schema import register_configs
 
     register_configs()
     with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
@@ -193,7 +196,7 @@ def test_the_app_writes_its_files_then_draws_from_them(tmp_path):
 
 def test_docs_list_the_declared_columns():
     text = (Path(__file__).resolve().parents[1] / "docs" / "files.md").read_text()
-    for fmt in (run_files.TRAJECTORY, run_files.PLANS, run_files.CONVERGENCE):
+    for fmt in (mission_files.TRAJECTORY, mission_files.PLANS, run_files.CONVERGENCE):
         begin = f"<!-- BEGIN COLUMNS {fmt.file_name} -->\n"
         block = text[text.index(begin) + len(begin):text.index("<!-- END COLUMNS -->", text.index(begin))]
         assert block.strip() == fmt.describe(), fmt.file_name

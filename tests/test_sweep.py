@@ -221,7 +221,7 @@ def test_mismatches_are_one_line_errors_before_running(tmp_path: Path, args: lis
 
 def test_integral_float_budget_is_a_count() -> None:
     import metaopt
-    from metaopt.catalog import make_static
+    from metaopt import make_problem as make_static
 
     budget = metaopt.Budget(max_evaluations=130.0)
     assert budget.max_evaluations == 130 and isinstance(budget.max_evaluations, int)

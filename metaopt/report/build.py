@@ -1,7 +1,8 @@
 """The report of one or more sweeps: read the jobs, form the arms, compute every table, test and figure,
 and write them with ``report.md`` into the report directory.
 
-Files written: ``tidy.csv`` (one row per job), ``replans.csv`` (one row per replan), ``summary.csv`` /
+Files written: ``tidy.csv`` (one row per job), the tables of the jobs' tasks (a mission's
+``replans.csv``: one row per replan), ``summary.csv`` /
 ``summary.md`` (one row per arm), ``pairwise.csv``, ``friedman.csv``, ``ranks.csv`` and
 ``significance.md`` (tests; ``friedman.md`` and ``pairwise.md`` hold its two parts), ``anytime.csv`` /
 ``anytime.md``, ``convergence_grid.csv``, ``ecdf.csv`` (convergence), the figures of
@@ -97,8 +98,9 @@ def build_report(sweeps: Sequence[Path], out: Path, target_gap: float = 0.01,
 
     tidy = tables.job_table(jobs, factors)
     tables.write_csv(tidy, out / "tidy.csv")
-    replans = tables.replan_table(jobs)
-    tables.write_csv(replans, out / "replans.csv")
+    extra = tables.task_tables(jobs)  # the tasks' own tables (a mission's replans.csv)
+    for name, df in extra.items():
+        tables.write_csv(df, out / name)
     summary = tables.summary_table(tidy, arms, factors)
     tables.write_csv(summary, out / "summary.csv")
     (out / "summary.md").write_text(tables.summary_markdown(summary), encoding="utf-8")
@@ -110,7 +112,8 @@ def build_report(sweeps: Sequence[Path], out: Path, target_gap: float = 0.01,
                         ("pairwise.md", ("pairwise",))):
         text = significance.significance_markdown(pw, fr, ranks, groups, parts)
         (out / name).write_text(text, encoding="utf-8")
-    echo(f"  wrote tidy ({len(tidy)} jobs), replans ({len(replans)}), summary ({len(summary)} arms), "
+    own = "".join(f", {name.removesuffix('.csv')} ({len(df)})" for name, df in extra.items())
+    echo(f"  wrote tidy ({len(tidy)} jobs){own}, summary ({len(summary)} arms), "
          f"{len(pw)} pairwise and {len(fr)} Friedman tests")
 
     targets = tuple(sorted({*DEFAULT_TARGETS, float(target_gap)}, reverse=True))
@@ -191,11 +194,21 @@ def render(rep: Report, sweeps: Sequence[Path], target_gap: float, at_table: pd.
         for title, name in rep.figures:
             svg = Path(name).with_suffix(".svg").name
             lines += [f"### {title}", "", f"![{title}]({name}) ([SVG]({svg}))", ""]
-    lines += ["## Files", "", "tidy.csv (one row per job), replans.csv (one row per replan), summary.csv/.md "
+    lines += ["## Files", "", "tidy.csv (one row per job), "
+              + "".join(f"{name} (the {kind} task's), " for name, kind in _task_files(rep.jobs))
+              + "summary.csv/.md "
               "(one row per arm), pairwise.csv, friedman.csv, ranks.csv, significance.md (= friedman.md + "
               "pairwise.md), anytime.csv/.md, "
               "convergence_grid.csv, ecdf.csv.", ""]
     return "\n".join(lines)
+
+
+def _task_files(jobs: Sequence[JobRecord]) -> list[tuple[str, str]]:
+    """``(file name, task name)`` of the tables the jobs' tasks add."""
+    out = []
+    for kind in dict.fromkeys(tables.kind_of(j.result) for j in jobs if j.ok):
+        out += [(name, kind) for name in tables.task_class(kind).report_tables([])]
+    return out
 
 
 def load(sweep_dir: Path | str | Sequence[Path | str], arm_by: Sequence[str] | None = None) -> pd.DataFrame:

@@ -6,12 +6,10 @@ For every group of arms (one problem):
   objective against evaluations (of its gap to the reference on a log scale when the reference is a
   bound or the known optimum), over the fraction of runs that have a feasible point;
 - ``ecdf``: runtime ECDFs (fraction of runs that reached a target gap within a budget), per target;
-- missions: ``success_rate`` (bars with Wilson 95 % intervals), ``terminal_time`` (box plots, each
-  mission a dot coloured by outcome), ``paths`` (UAV0's flown path of every job, per arm, coloured by
-  outcome), and for one seed ``mission_seed{N}_{arm}`` and ``convergence_seed{N}``
-  (:mod:`metaopt.run_figures`, the figures each run draws);
 - static problems: ``final_quality`` (box plots of the gap to the known optimum on a log scale, or of
   the final objective);
+- the figures the arms' task adds (:meth:`metaopt.task.Task.report_figures`; the UAV mission's: success
+  rates, terminal times, flown paths, one seed's missions, in :mod:`metaopt.uav.report_figures`);
 - ``factor_grid``: when the arms differ in exactly two factors, one panel of median convergence per
   combination, rows and columns the two factors' values.
 
@@ -23,6 +21,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,14 +31,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
 
-from metaopt import run_figures, stats  # noqa: E402
+from metaopt.figures import legend_below, log_x  # noqa: E402
+from metaopt.registry import task_class  # noqa: E402
 from metaopt.report.anytime import Anytime  # noqa: E402
 from metaopt.report.arms import Arm, display_key, fmt_value  # noqa: E402
 from metaopt.report.jobs import JobRecord  # noqa: E402
 from metaopt.report.tables import arm_kind, values  # noqa: E402
-from metaopt.run_figures import OUTCOME_COLOURS, OUTCOME_MARKERS, legend_below, log_x  # noqa: E402
 
 GAP_FLOOR = 1e-12  # a gap of exactly 0 is drawn here on a log axis
 
@@ -158,90 +156,7 @@ def ecdf_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, Any], ou
     return save(fig, out, name)
 
 
-# --- missions -------------------------------------------------------------------------------------------
-
-
-def success_figure(summary: pd.DataFrame, arms: Sequence[Arm], colours: Mapping[str, Any], out: Path,
-                   name: str) -> str | None:
-    """Success rate per arm, with its Wilson 95 % interval and ``k/n`` on each bar."""
-    rows = summary.set_index("arm").loc[[a.label for a in arms]]
-    rows = rows[rows["success_n"] > 0]
-    if rows.empty:
-        return None
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(rows) + 2), 4.0))
-    x = np.arange(len(rows))
-    rate = rows["success_rate"].to_numpy(float)
-    err = np.vstack([rate - rows["success_ci_low"].to_numpy(float),
-                     rows["success_ci_high"].to_numpy(float) - rate])
-    ax.bar(x, rate, color=[colours[a] for a in rows.index], alpha=0.85)
-    ax.errorbar(x, rate, yerr=err, fmt="none", ecolor="k", capsize=4, lw=1)
-    for i, (k, n, r) in enumerate(zip(rows["success_k"], rows["success_n"], rate, strict=True)):
-        ax.text(i + 0.08, r + 0.02, f"{int(k)}/{int(n)}", ha="left", va="bottom", fontsize=8)
-    ax.set_xticks(x, list(rows.index))
-    plt.setp(ax.get_xticklabels(), rotation=20, ha="right", fontsize=7)
-    ax.set_ylim(0, 1.05)
-    ax.set_ylabel("success rate")
-    ax.set_title("missions that reached the target (error bars: Wilson 95 % interval)", fontsize=10)
-    ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    return save(fig, out, name)
-
-
-def terminal_time_figure(arms: Sequence[Arm], out: Path, name: str) -> str | None:
-    """Box plot of terminal time per arm; each mission a dot coloured by its outcome."""
-    data = [(a.label, [(float(j.result["terminal_time_s"]), str(j.result.get("outcome"))) for j in a.jobs])
-            for a in arms if a.jobs]
-    if not data:
-        return None
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.3 * len(data) + 2), 4.2))
-    ax.boxplot([[p[0] for p in pts] for _, pts in data], showfliers=False)
-    ax.set_xticks(range(1, len(data) + 1), [lab for lab, _ in data])
-    rng = np.random.default_rng(0)  # fixed jitter: the figure is reproducible
-    seen: set[str] = set()
-    for i, (_, pts) in enumerate(data, start=1):
-        for y, o in pts:
-            ax.plot(i + rng.uniform(-0.12, 0.12), y, "o", ms=4, alpha=0.8,
-                    color=OUTCOME_COLOURS.get(o, "k"), label=o if o not in seen else None)
-            seen.add(o)
-    ax.set_ylabel("terminal time (s)")
-    ax.set_title("terminal time per arm (box: quartiles, whiskers 1.5 IQR)", fontsize=10)
-    ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7, title="outcome", title_fontsize=7)
-    plt.setp(ax.get_xticklabels(), rotation=20, ha="right", fontsize=7)
-    fig.tight_layout()
-    return save(fig, out, name)
-
-
-def paths_figure(arms: Sequence[Arm], out: Path, name: str) -> str | None:
-    """Per arm, UAV0's flown path of every job (up to its end) coloured by outcome, with the outcome's
-    marker at the end, over the aircraft's starting positions and the threat disks at t = 0."""
-    arms = [a for a in arms if any(j.run is not None and j.run.is_mission for j in a.jobs)]
-    if not arms:
-        return None
-    cols = min(3, len(arms))
-    rows = math.ceil(len(arms) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.6 * rows + 0.6), squeeze=False)
-    for ax in axes.ravel()[len(arms):]:
-        ax.set_visible(False)
-    for ax, a in zip(axes.ravel(), arms, strict=False):
-        runs = [j.run for j in a.jobs if j.run is not None and j.run.is_mission]
-        first = runs[0]
-        run_figures.draw_airspace(ax, first, 0.0)  # positions and disks at t = 0 (the same for every seed)
-        counts: dict[str, int] = {}
-        for run in runs:
-            o = str(run.result.get("outcome"))
-            counts[o] = counts.get(o, 0) + 1
-            end = run_figures.terminal_time(run)
-            pts = run_figures.track_until(run.tracks()[run.uav], end)
-            ax.plot(pts[:, 0], pts[:, 1], "-", color=OUTCOME_COLOURS.get(o, "k"), lw=0.9, alpha=0.7)
-            ax.plot(*pts[-1], OUTCOME_MARKERS.get(o, "s"), color=OUTCOME_COLOURS.get(o, "k"), ms=7, mec="k",
-                    mew=0.5)
-        ax.set_title(f"{a.label}: " + ", ".join(f"{n} {o}" for o, n in sorted(counts.items())), fontsize=8)
-    handles = [Line2D([], [], color=c, marker=OUTCOME_MARKERS[o], mec="k", label=o)
-               for o, c in OUTCOME_COLOURS.items()]
-    fig.suptitle("UAV0's flown paths, every job (threat disks and aircraft at t = 0)", fontsize=10)
-    legend_below(fig, axes[0][0], ncol=3, handles=handles)
-    return save(fig, out, name)
+# --- one seed -----------------------------------------------------------------------------------------
 
 
 def seed_jobs(arms: Sequence[Arm], seed: int | None) -> tuple[int | None, int | None, dict[str, JobRecord]]:
@@ -332,11 +247,9 @@ def factor_grid_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, A
                 continue
             _curve_axes(ax, at, [a], colours, legend=False)
             ax.set_title(f"{head}\nn={int(at.curves[a.label]['runs'][0])}", fontsize=9)
-            if arm_kind(a) == "mission":
-                k = int(np.nansum(values(a, "success")))
-                tt = stats.quantile(values(a, "terminal_time_s"), 0.5)
-                ax.text(0.98, 0.95, f"success {k}/{len(a.jobs)}\nmedian terminal time {tt:.1f} s",
-                        transform=ax.transAxes, ha="right", va="top", fontsize=8,
+            note = task_class(arm_kind(a)).arm_note(a)
+            if note:
+                ax.text(0.98, 0.95, note, transform=ax.transAxes, ha="right", va="top", fontsize=8,
                         bbox={"facecolor": "white", "alpha": 0.7, "lw": 0})
             if r < len(rows_v) - 1 or c > 0:
                 ax.set_ylabel("")
@@ -352,37 +265,39 @@ def factor_grid_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, A
 # --- all of them ----------------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class FigureContext:
+    """What a task's report figures need of the report (:meth:`metaopt.task.Task.report_figures`): the
+    output directory, the summary table, the arms' colours, the seed of the per-seed figures, and the
+    file-name suffix and title text that name the group when the report has several."""
+
+    group: str
+    out: Path
+    summary: pd.DataFrame
+    colours: Mapping[str, Any]
+    seed: int | None
+    suffix: str
+    on: str
+
+
 def _group_figures(g: str, arms: Sequence[Arm], at: Anytime, summary: pd.DataFrame, out: Path,
                    seed: int | None, target_gap: float, many: bool) -> list[tuple[str, str | None]]:
     sfx = f"_{slug(g)}" if many else ""
     on = f" ({g})" if many else ""
     colours = arm_colours(arms)
-    figs: list[tuple[str, str | None]] = []
-    mission = arm_kind(arms[0]) == "mission"
-    if mission:
-        s, ss, pick = seed_jobs(arms, seed)
-        for label, j in pick.items():
-            fig = run_figures.mission_figure(j.run, title=run_figures.mission_title(j.run, label))
-            figs.append((f"Mission of {label}, seed {s}", save(fig, out, f"mission_seed{s}_{slug(label)}")))
-        curves = {a: j.run.convergence for a, j in pick.items() if j.run.convergence is not None}
-        if curves:
-            fig = run_figures.convergence_figure(curves, f"plan at t = 0, seed {s}, scenario_seed {ss}",
-                                                 colours)
-            figs.append((f"Convergence at t = 0, seed {s}{on}", save(fig, out, f"convergence_seed{s}{sfx}")))
-    figs.append((f"Convergence, median and IQR over runs{on}",
-                 convergence_median_figure(at, arms, colours, out, f"convergence_median{sfx}")))
-    figs.append((f"Runtime ECDF (main target gap {target_gap:g}){on}",
-                 ecdf_figure(at, arms, colours, out, f"ecdf{sfx}")))
-    figs.append((f"Median convergence per combination of the two factors{on}",
-                 factor_grid_figure(at, arms, colours, out, f"factor_grid{sfx}")))
-    if mission:
-        figs.append((f"Success rate per arm{on}",
-                     success_figure(summary, arms, colours, out, f"success_rate{sfx}")))
-        figs.append((f"Terminal time per arm{on}", terminal_time_figure(arms, out, f"terminal_time{sfx}")))
-        figs.append((f"UAV0's flown paths{on}", paths_figure(arms, out, f"paths{sfx}")))
-    else:
+    task = task_class(arm_kind(arms[0]))
+    figs: list[tuple[str, str | None]] = [
+        (f"Convergence, median and IQR over runs{on}",
+         convergence_median_figure(at, arms, colours, out, f"convergence_median{sfx}")),
+        (f"Runtime ECDF (main target gap {target_gap:g}){on}",
+         ecdf_figure(at, arms, colours, out, f"ecdf{sfx}")),
+        (f"Median convergence per combination of the two factors{on}",
+         factor_grid_figure(at, arms, colours, out, f"factor_grid{sfx}")),
+    ]
+    if "final_objective_rank" in {m.name for m in task.metrics}:  # a single solve's quality
         figs.append((f"Final solution per arm{on}",
                      final_quality_figure(arms, colours, out, f"final_quality{sfx}")))
+    figs += task.report_figures(arms, FigureContext(g, out, summary, colours, seed, sfx, on))
     return figs
 
 

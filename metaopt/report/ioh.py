@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from metaopt.registry import task_for
 from metaopt.report.arms import Arm
 from metaopt.report.jobs import JobRecord
 
@@ -63,10 +64,10 @@ class RunRecord:
 
 def dimension(job: JobRecord) -> int | None:
     """The dimension of the problem the convergence record is of: the length of the solution (static)
-    or of the plan at t = 0's decision vector (missions, result.json's ``first_plan.x``), else the
+    or of a task's first solve (a mission's plan at t = 0: result.json's ``first_plan.x``), else the
     configuration's ``problem.n_points`` / ``problem.dim``."""
     r = job.result
-    x = r.get("x") if "x" in r else (r.get("first_plan") or {}).get("x")
+    x = task_for(r).first_solve(r).get("x")
     if isinstance(x, list) and x:
         return len(x)
     for k in ("problem.dim", "problem.n_points"):
@@ -91,7 +92,7 @@ def run_record(job: JobRecord) -> RunRecord | str:
     if not improvements:
         return "no feasible point in its convergence record"
     r = job.result
-    x = r.get("x") if "x" in r else (r.get("first_plan") or {}).get("x")
+    x = task_for(r).first_solve(r).get("x")
     seed = job.config.get("problem.instance_seed")
     instance = seed + 1 if isinstance(seed, int) and not isinstance(seed, bool) else 1
     return RunRecord(instance, int(conv.evaluations[-1]), improvements,

@@ -17,7 +17,8 @@ from typing import Any
 
 import yaml
 
-from metaopt.run_files import RESULT, Run, RunFileError, read_run, read_text
+from metaopt.registry import task_for
+from metaopt.run_files import RESULT, Run, RunFileError, read_result, read_text
 
 
 class ReportError(Exception):
@@ -147,7 +148,8 @@ def read_job(path: Path, sweep: Path) -> JobRecord:
         job.status, job.reason = "failed", _error_line(path / "error.txt")
     else:
         try:
-            job.run = read_run(path)
+            result = read_result(path / RESULT)
+            job.run = task_for(result).read_run(path, result)
             job.config = flat_config(cfg, job.run.result)
         except RunFileError as e:
             job.status, job.reason = "unreadable", str(e)

@@ -19,7 +19,7 @@ import pandas as pd
 
 from metaopt import stats
 from metaopt.report.arms import Arm
-from metaopt.report.metrics import METRICS, Metric, derive
+from metaopt.report.metrics import Metric, derive, metrics_of
 from metaopt.report.tables import arm_kind, fmt, fmt_p, markdown
 
 
@@ -50,7 +50,7 @@ def duplicate_blocks(arms: Sequence[Arm]) -> list[str]:
 
 def tested(arms: Sequence[Arm]) -> list[Metric]:
     """The tested metrics of the group's problem type."""
-    return [m for m in METRICS[arm_kind(arms[0])] if m.test] if arms else []
+    return [m for m in metrics_of(arm_kind(arms[0])) if m.test] if arms else []
 
 
 def _pair(a: Arm, b: Arm, met: Metric, va: Mapping[Any, float], vb: Mapping[Any, float]) -> dict[str, Any]:

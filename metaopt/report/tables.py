@@ -3,7 +3,7 @@
 - :func:`job_table` (``tidy.csv``): identification (sweep, job, status, reason, group, arm, the arm's
   factors, seeds, overrides), every scalar of result.json flattened (``first_plan_objective``), the t = 0
   lower bound where a run recorded one, and the metrics of :mod:`metaopt.report.metrics`;
-- :func:`replan_table` (``replans.csv``): every replan of every mission with its job's identification;
+- the tables a task adds (:meth:`metaopt.task.Task.report_tables`, e.g. the mission's ``replans.csv``);
 - :func:`summary_table` (``summary.csv``): per arm, job counts, rates with Wilson intervals (binary
   metrics) and median / quartiles / count (continuous metrics).
 """
@@ -19,9 +19,10 @@ import numpy as np
 import pandas as pd
 
 from metaopt import stats
+from metaopt.registry import task_class, task_for
 from metaopt.report.arms import Arm
 from metaopt.report.jobs import JobRecord
-from metaopt.report.metrics import METRICS, MISSION, Metric, derive, kind_of, num
+from metaopt.report.metrics import Metric, derive, kind_of, metrics_of
 
 ID_COLUMNS = ("sweep", "job", "status", "reason", "group", "arm")
 
@@ -114,18 +115,12 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def t0_lower_bound(job: JobRecord) -> float:
-    """The lower bound a run recorded for its plan at t = 0 (a static run's ``lower_bound``, else the
-    ``lower_bound`` column of the first replan in plans.csv), ``nan`` when there is none."""
-    r = job.result
-    lb = num(r.get("lower_bound"))
-    if math.isfinite(lb):
-        return lb
-    run = job.run
-    if run is None or run.plans is None or "lower_bound" not in run.plans or run.plans.empty:
+    """The lower bound a run recorded for what its convergence.csv follows (a static run's
+    ``lower_bound``, a mission's first replan's: :meth:`metaopt.task.Task.convergence_bound`), ``nan``
+    when there is none."""
+    if job.run is None:
         return math.nan
-    first = run.plans[run.plans["t"] == run.plans["t"].min()]["lower_bound"]
-    fin = first[np.isfinite(first.to_numpy(float))]
-    return float(fin.iloc[0]) if len(fin) else math.nan
+    return task_for(job.result).convergence_bound(job.run)
 
 
 def job_table(jobs: Sequence[JobRecord], factors: Sequence[str]) -> pd.DataFrame:
@@ -147,34 +142,24 @@ def job_table(jobs: Sequence[JobRecord], factors: Sequence[str]) -> pd.DataFrame
     return pd.DataFrame(rows)
 
 
-def replan_table(jobs: Sequence[JobRecord]) -> pd.DataFrame:
-    """``replans.csv``: one row per replan of every ok mission (plans.csv without the waypoints), with
-    ``gap_to_bound`` where the replan has a ``lower_bound`` (paper cost relative to it)."""
-    parts = []
+def task_tables(jobs: Sequence[JobRecord]) -> dict[str, pd.DataFrame]:
+    """The tables the jobs' tasks add to the report (``{file name: table}``), each from its own ok jobs."""
+    by_task: dict[str, list[JobRecord]] = {}
     for j in jobs:
-        if not j.ok or j.run is None or j.run.plans is None:
-            continue
-        df = j.run.replans()
-        if df.empty:
-            continue
-        if "lower_bound" in df:
-            lb = df["lower_bound"].astype(float)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                df["gap_to_bound"] = (df["paper_cost"].astype(float) - lb) / lb.abs()
-        df.insert(0, "job", j.rel)
-        df.insert(0, "sweep", str(j.sweep))
-        for i, k in enumerate(("group", "arm", "seed", "scenario_seed")):
-            df.insert(2 + i, k, j.config.get(k) if k not in ("group", "arm") else getattr(j, k))
-        parts.append(df)
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+        if j.ok:
+            by_task.setdefault(kind_of(j.result), []).append(j)
+    out: dict[str, pd.DataFrame] = {}
+    for kind, mine in by_task.items():
+        out.update(task_class(kind).report_tables(mine))
+    return out
 
 
 # --- one row per arm ------------------------------------------------------------------------------------
 
 
 def arm_kind(arm: Arm) -> str:
-    """``mission`` or ``static``, from the arm's ok jobs."""
-    return kind_of(arm.jobs[0].result) if arm.jobs else MISSION
+    """The name of the arm's task, from its ok jobs (``static`` when it has none)."""
+    return kind_of(arm.jobs[0].result) if arm.jobs else "static"
 
 
 def values(arm: Arm, metric: str) -> np.ndarray:
@@ -209,17 +194,16 @@ def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str
     out["jobs_ok"], out["jobs_failed"], out["jobs_unreadable"] = (counts["ok"], counts["failed"],
                                                                   counts["unreadable"])
     ok = tidy[tidy["status"] == "ok"]
-    for kind in (MISSION, "static"):
+    for kind in _kinds(out):
         rows = ok[ok["kind"] == kind] if "kind" in ok else ok.iloc[:0]
         if rows.empty:
             continue
         g = rows.groupby("arm", sort=False)
-        if kind == MISSION:
-            outcomes = g["outcome"].value_counts().unstack(fill_value=0)
-            known = ("success", "shot_down", "timeout")
-            for o in (*known, *sorted(set(outcomes.columns) - set(known))):
-                out.loc[outcomes.index, f"outcome_{o}"] = outcomes[o] if o in outcomes else 0
-        for m in METRICS[kind]:
+        for field, known in task_class(kind).categories.items():
+            counts = g[field].value_counts().unstack(fill_value=0)
+            for o in (*known, *sorted(set(counts.columns) - set(known))):
+                out.loc[counts.index, f"{field}_{o}"] = counts[o] if o in counts else 0
+        for m in metrics_of(kind):
             if m.kind == "binary":
                 k, n = g[m.name].sum(min_count=0), g[m.name].count()
                 ci = [stats.wilson_interval(int(k[a]), int(n[a]), confidence) for a in k.index]
@@ -233,8 +217,8 @@ def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str
                 for stat in agg.columns:
                     out.loc[agg.index, f"{m.name}_{stat}"] = agg[stat]
     # Arms without an ok job (or columns no arm had) read as no trials, not as missing columns.
-    for kind in set(out["kind"]):
-        for m in METRICS[kind]:
+    for kind in _kinds(out):
+        for m in metrics_of(kind):
             binary = ("k", "n", "rate", "ci_low", "ci_high")
             for st in binary if m.kind == "binary" else ("median", "q25", "q75", "n"):
                 col = f"{m.name}_{st}"
@@ -242,19 +226,23 @@ def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str
                     out[col] = math.nan
                 if st in ("k", "n"):
                     out[col] = out[col].fillna(0).astype(int)
-    for col in [c for c in out.columns if c.startswith("outcome_")]:
+    counted = tuple(f"{f}_" for kind in _kinds(out) for f in task_class(kind).categories)
+    for col in [c for c in out.columns if counted and c.startswith(counted)]:
         out[col] = out[col].fillna(0).astype(int)
     return out.reset_index(drop=True)
+
+
+def _kinds(table: pd.DataFrame) -> list[str]:
+    """The task names of a table's ``kind`` column, in order of first appearance."""
+    return list(dict.fromkeys(table["kind"])) if "kind" in table and len(table) else []
 
 
 def summary_markdown(summary: pd.DataFrame) -> str:
     """The summary as one markdown table per problem type, with a legend."""
     out = []
-    for kind in (MISSION, "static"):
-        rows = summary[summary["kind"] == kind] if len(summary) else summary
-        if rows.empty:
-            continue
-        metrics = METRICS[kind]
+    for kind in _kinds(summary):
+        rows = summary[summary["kind"] == kind]
+        metrics = metrics_of(kind)
         cells = []
         for _, r in rows.iterrows():
             c = {"arm": f"`{r['arm']}`"}
@@ -269,7 +257,7 @@ def summary_markdown(summary: pd.DataFrame) -> str:
                 else:
                     c[m.label] = fmt_miq(r[f"{m.name}_median"], r[f"{m.name}_q25"], r[f"{m.name}_q75"])
             cells.append(c)
-        title = "Missions" if kind == MISSION else "Static problems"
+        title = task_class(kind).title or f"Task {kind}"
         out += [f"### {title}", "", markdown(pd.DataFrame(cells))]
         out += [legend(metrics), ""]
     return "\n".join(out)

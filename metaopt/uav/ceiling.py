@@ -1,8 +1,8 @@
-"""``python -m metaopt.ceiling``: the clairvoyant ceiling of the paper's mission, per scenario seed.
+"""``python -m metaopt.uav.ceiling``: the clairvoyant ceiling of the paper's mission, per scenario seed.
 
-    python -m metaopt.ceiling --scenario-seeds 0 1 2 --out DIR
-    python -m metaopt.ceiling --scenario-seeds 0-99 --out DIR          # 0 to 99, both included
-    python -m metaopt.ceiling --scenario-seeds 'range(100)' --out DIR  # Python's range: 0 to 99
+    python -m metaopt.uav.ceiling --scenario-seeds 0 1 2 --out DIR
+    python -m metaopt.uav.ceiling --scenario-seeds 0-99 --out DIR          # 0 to 99, both included
+    python -m metaopt.uav.ceiling --scenario-seeds 'range(100)' --out DIR  # Python's range: 0 to 99
 
 For every seed, :func:`metaopt.problems.uav.ceiling.ceiling` searches for the earliest success knowing the
 enemies' future and flies the path through the mission's simulator; ``DIR/seed_<n>/`` receives the
@@ -21,7 +21,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import re
 import sys
 import time
@@ -30,19 +29,20 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-import metaopt
 from metaopt import run_files
+from metaopt.machine import machine
 from metaopt.problems.uav import Scenario, UavOnlinePathProblem
 from metaopt.problems.uav.ceiling import CeilingResult, CeilingSettings, ceiling
+from metaopt.uav import run_files as mission_files
 
-PROG = "metaopt.ceiling"
+PROG = "metaopt.uav.ceiling"
 SCENARIOS = {"paper": Scenario.paper}
 SEED_FORMS = "N, A-B (A to B, both included), range(STOP) or range(START, STOP[, STEP])"
 
 
 def _write_run(out_dir: Path, flown: Any, scenario: Scenario, meta: dict[str, Any]) -> dict[str, Any]:
     """result.json (written last) and trajectory.csv of one flight, as a mission run writes them."""
-    return run_files.write_mission(out_dir, flown, scenario, meta)
+    return mission_files.write_mission(out_dir, flown, scenario, meta)
 
 
 # ---------------------------------------------------------------------------------------------- input
@@ -169,18 +169,12 @@ def _search_settings(settings: CeilingSettings, problem: str, max_time_s: float)
     return {"problem": problem, "max_time_s": float(max_time_s), **d}
 
 
-def _machine() -> dict[str, str]:
-    import numba
-
-    return {"python": sys.version.split()[0], "platform": platform.platform(), "numpy": np.__version__,
-            "numba": numba.__version__, "metaopt": metaopt.__version__}
-
-
 def _meta(seed: int, problem: str, res: CeilingResult, key: dict[str, Any]) -> dict[str, Any]:
     return {
-        "optimizer": "ceiling", "seed": int(seed), "scenario_seed": int(seed), "problem": problem,
+        "optimizer": "ceiling", "seed": int(seed), "scenario_seed": int(seed), "task": "mission",
+        "problem": problem,
         "found": bool(res.found), "ceiling_time_s": res.time_s,
-        "ceiling": {**res.thoroughness(), "search_settings": key}, "machine": _machine(),
+        "ceiling": {**res.thoroughness(), "search_settings": key}, "machine": machine(),
     }
 
 
@@ -230,7 +224,8 @@ def write_summary(out: Path, rows: list[dict[str, Any]], key: dict[str, Any]) ->
     lines = [
         "# Clairvoyant ceiling", "",
         "The earliest success a search finds for each scenario seed, knowing the enemies' future, flown "
-        "through the mission's simulator (`python -m metaopt.ceiling`). *Not found* means that this search, "
+        "through the mission's simulator (`python -m metaopt.uav.ceiling`). *Not found* means that this "
+        "search, "
         "at these settings, found no success by the time limit, not that none exists. A success at the "
         "lower bound (the earliest time any flight at UAV0's speed could have the target in range, threats "
         "and turn limit ignored) is the earliest possible.", "",

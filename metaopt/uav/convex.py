@@ -1,4 +1,4 @@
-"""``convex``: the convex reference of issue 5 behind the common ``minimize`` (see docs/convex.md).
+"""``convex``: the convex reference behind the common ``minimize`` (see docs/convex.md).
 
 It solves each homotopy class's restricted SOCP (every solution truly feasible), improves the best with a
 few sequential convex steps, and solves each class's relaxed SOCP for a certified lower bound; the work is
@@ -100,7 +100,9 @@ class Convex(Optimizer):
         if stop:
             raise BudgetExhausted(stop[0])
 
-    def check_problem(self, problem: Any) -> None:
+    @staticmethod
+    def check_model(problem: Any) -> None:
+        """Refuse, in one line, a plan whose planning model the bounds do not hold for."""
         from metaopt.problems.uav.planning import EqualStepProblem, PlanProblem
 
         # The relaxation's minorants and the restriction's clearance rows hold for disks at rest on a
@@ -113,6 +115,9 @@ class Convex(Optimizer):
         if not isinstance(problem, EqualStepProblem):
             raise ConfigError(f"convex solves plans of the UAV problem only (EqualStepProblem), "
                               f"not {type(problem).__name__}")
+
+    def check_problem(self, problem: Any) -> None:
+        self.check_model(problem)
         super().check_problem(problem)
 
     def _extra(self) -> dict[str, float]:

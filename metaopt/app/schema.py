@@ -18,7 +18,7 @@ from typing import Any, Optional
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from metaopt.registry import available, available_problems, optimizer_class, problem_class
+from metaopt.registry import available, available_problems, optimizer_class, problem_class, problem_defaults
 
 
 @dataclass
@@ -57,7 +57,7 @@ class OutputConfig:
 @dataclass
 class TuneConfig:
     """``metric: NAME`` makes a job return that number (a float) instead of its result dict, so that a
-    tuning sweeper (``hydra/sweeper=optuna``) can use it; see :mod:`metaopt.tune` for the names.
+    tuning sweeper (``hydra/sweeper=optuna``) can use it; see :mod:`metaopt.app.tune` for the names.
     ``lower_bound`` is the reference of ``t0_gap`` when the run does not compute its own."""
 
     metric: Optional[str] = None  # noqa: UP045
@@ -80,9 +80,10 @@ class MetaoptConfig:
 
 
 def _schema(cls: type, name: str, skip: tuple[str, ...] = (), resolve: bool = True,
-            schema_name: str | None = None) -> type:
+            schema_name: str | None = None, defaults: dict[str, Any] | None = None) -> type:
     """A dataclass with a ``name`` field (default ``name``) and every init field of ``cls`` but ``skip``,
-    typed as OmegaConf can check (``X | None`` becomes ``Optional[X]``, unknown types ``Any``).
+    typed as OmegaConf can check (``X | None`` becomes ``Optional[X]``, a tuple of scalars a typed tuple,
+    unknown types ``Any``), its defaults those of ``cls`` or ``defaults`` (a preset's values).
     ``resolve=False`` types only the plain ``int``, ``float``, ``bool`` and ``str`` fields and leaves the
     others to the class's own checks."""
     hints = _hints(cls) if resolve else {}
@@ -90,7 +91,9 @@ def _schema(cls: type, name: str, skip: tuple[str, ...] = (), resolve: bool = Tr
     for f in dataclasses.fields(cls):
         if not f.init or f.name in skip:
             continue
-        if f.default is not dataclasses.MISSING:
+        if defaults is not None and f.name in defaults:
+            default = field(default=defaults[f.name])
+        elif f.default is not dataclasses.MISSING:
             default = field(default=f.default)
         elif f.default_factory is not dataclasses.MISSING:
             default = field(default_factory=f.default_factory)
@@ -111,7 +114,7 @@ def optimizer_schema(name: str) -> type:
 
 def problem_schema(name: str) -> type:
     """A dataclass with a ``name`` field and every parameter of the registered problem ``name``."""
-    return _schema(problem_class(name), name, schema_name=f"problem_{name}")
+    return _schema(problem_class(name), name, schema_name=f"problem_{name}", defaults=problem_defaults(name))
 
 
 def _hints(cls: type) -> dict[str, Any]:
@@ -130,6 +133,9 @@ def _omegaconf_type(annotation: Any) -> Any:
     if annotation in (int, float, bool, str):
         return annotation
     args = typing.get_args(annotation)
+    if typing.get_origin(annotation) is tuple and args and all(a in (int, float, bool, str, Ellipsis)
+                                                                for a in args):
+        return typing.Tuple[args]  # noqa: UP006  (OmegaConf checks each element's type)
     if typing.get_origin(annotation) in (typing.Union, types.UnionType) and type(None) in args:
         rest = [a for a in args if a is not type(None)]
         if len(rest) == 1 and rest[0] in (int, float, bool, str):
@@ -139,6 +145,8 @@ def _omegaconf_type(annotation: Any) -> Any:
 
 def _shipped(group: str) -> set[str]:
     folder = resources.files("metaopt.conf") / group
+    if not folder.is_dir():
+        return set()
     return {p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml")}
 
 

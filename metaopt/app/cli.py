@@ -2,47 +2,41 @@
 
 Before Hydra starts, the config is composed and every object built once, so that a bad name or value
 exits with status 2 and one line on stderr, with nothing written. A sweep (``-m``) gets the same for
-every job's config (:func:`metaopt.sweep.job_overrides`) before any job is launched, and a folder that
+every job's config (:func:`metaopt.app.expand.job_overrides`) before any job is launched, and a folder that
 cannot be written is named before anything runs.
 
 This module is imported in every process that runs a job (Hydra's launchers pickle the task function
-by reference to it), which installs the guard of the jobs' setup (:func:`metaopt.sweep.install_job_guard`).
+by reference to it), which installs the guard of the jobs' setup (:func:`metaopt.app.guard.install`).
 """
 
 from __future__ import annotations
 
 import sys
+import tempfile
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from metaopt import sweep
-from metaopt.config import register_configs
+from metaopt.app import expand, guard, plugins, progress
+from metaopt.app.errors import cannot_write, hydra_message, one_line
+from metaopt.app.errors import fail as _fail
+from metaopt.app.job import JobFailed, already_done, config_hash, write_error
+from metaopt.app.schema import register_configs
 from metaopt.core import ConfigError
 
 CONFIG_MODULE = "metaopt.conf"
-sweep.install_job_guard()
-
-
-def _fail(message: str) -> NoReturn:
-    print(f"metaopt: error: {message}", file=sys.stderr)
-    sys.exit(2)
-
-
-def _cannot_write(e: OSError) -> str:
-    name = e.filename2 or e.filename  # a rename names its destination second
-    where = f" {name}" if name else ""
-    return f"cannot write{where}: {e.strerror or e} (choose another folder with hydra.run.dir=...)"
+guard.install()
 
 
 @hydra.main(version_base="1.3", config_path="pkg://" + CONFIG_MODULE, config_name="config")
 def _hydra_main(cfg: DictConfig) -> Any:
-    from metaopt import run_files
-    from metaopt.app import build_job, log, run_job
+    from metaopt.app.job import build_job, run_job
+    from metaopt.registry import task_for
+    from metaopt.task import log
 
     hc = HydraConfig.get()
     out_dir = Path(hc.runtime.output_dir)
@@ -52,31 +46,32 @@ def _hydra_main(cfg: DictConfig) -> Any:
 
     def record(status: str, detail: str) -> None:
         if multirun:
-            sweep.record_job(hc.sweep.dir, num, status, overrides, detail)
+            progress.record_job(hc.sweep.dir, num, status, overrides, detail)
 
     if multirun:
-        sweep.quiet_console()
+        progress.quiet_console()
     try:
-        sweep.load_plugins()  # a worker process of a sweep has not imported them yet
-        digest = sweep.config_hash(cfg)
-        if cfg.resume and sweep.already_done(out_dir, digest):
+        plugins.load_plugins()  # a worker process of a sweep has not imported them yet
+        digest = config_hash(cfg)
+        done = already_done(out_dir, digest) if cfg.resume else None
+        if done is not None:
             log.info("already done, skipped: %s", out_dir)
-            summary = {**run_files.read_result(out_dir / run_files.RESULT), "skipped": True}
+            summary = {**done, "skipped": True}
             record("skipped", "already done")
         else:
             job = build_job(cfg)
             job.meta["config_hash"] = digest
             (out_dir / "error.txt").unlink(missing_ok=True)
             summary = run_job(job, out_dir)
-            record("finished", sweep.describe(summary))
-        return _returned(cfg, summary, out_dir)
+            record("finished", task_for(summary).describe(summary))
+        return _returned(cfg, summary)
     except ConfigError as e:
         if not multirun:
             _fail(str(e))
         raise _job_failed(out_dir, num, e, record) from None
     except OSError as e:
         if not multirun:
-            _fail(_cannot_write(e))
+            _fail(cannot_write(e))
         raise _job_failed(out_dir, num, e, record) from None
     except Exception as e:
         if not multirun:
@@ -84,35 +79,33 @@ def _hydra_main(cfg: DictConfig) -> Any:
         raise _job_failed(out_dir, num, e, record) from None
 
 
-def _returned(cfg: DictConfig, summary: dict[str, Any], out_dir: Path) -> Any:
+def _returned(cfg: DictConfig, summary: dict[str, Any]) -> Any:
     """The job's return value: its result dict, or with ``tune.metric`` that metric as a float."""
     metric = cfg.tune.metric
     if metric is None:
         return summary
-    from metaopt import tune
-    from metaopt.report.tables import t0_lower_bound
+    from metaopt.app import tune
+    from metaopt.registry import task_for
+    from metaopt.task import num
 
-    bound = None
-    if cfg.tune.lower_bound is None and "outcome" in summary:
-        from metaopt.report.jobs import read_job
-
-        bound = t0_lower_bound(read_job(out_dir, out_dir))
-    return tune.metric_value(summary, metric, cfg.tune.lower_bound, bound)
+    task = task_for(summary)
+    bound = num(task.first_solve(summary).get("lower_bound"))
+    return tune.metric_value(summary, metric, task, cfg.tune.lower_bound, bound if bound == bound else None)
 
 
-def _job_failed(out_dir: Path, num: Any, e: BaseException, record: Any) -> sweep.JobFailed:
+def _job_failed(out_dir: Path, num: Any, e: BaseException, record: Any) -> JobFailed:
     """Record a failed job (error.txt, else the sweep's log only) and return the one-line error that
     Hydra then reports for it (the traceback is in error.txt)."""
-    from metaopt.app import log
+    from metaopt.task import log
 
     try:
-        sweep.write_error(out_dir, e)
+        write_error(out_dir, e)
         where = f"see {out_dir / 'error.txt'}"
-    except OSError as write_error:
-        where = f"error.txt cannot be written ({sweep.one_line(write_error)})"
-    record("failed", f"{sweep.one_line(e)}; {where}")
-    log.error("job failed: %s (%s)", sweep.one_line(e), where)
-    return sweep.JobFailed(f"job #{num} failed: {sweep.one_line(e)} ({where})")
+    except OSError as write_err:
+        where = f"error.txt cannot be written ({one_line(write_err, typed=True)})"
+    record("failed", f"{one_line(e, typed=True)}; {where}")
+    log.error("job failed: %s (%s)", one_line(e, typed=True), where)
+    return JobFailed(f"job #{num} failed: {one_line(e, typed=True)} ({where})")
 
 
 def _overrides(argv: list[str]) -> list[str] | None:
@@ -129,38 +122,6 @@ def _task_args(argv: list[str]) -> list[str] | None:
     --cfg, ...: Hydra handles those)."""
     rest = [a for a in argv if a not in ("-m", "--multirun")]
     return None if any(a.startswith("-") for a in rest) else rest
-
-
-def one_line(ex: BaseException, argv: list[str] = ()) -> str:  # type: ignore[assignment]
-    """Hydra and OmegaConf errors span several lines; keep what names the value and the rule."""
-    text = str(ex).strip()
-    cause = ex.__cause__
-    head = text.splitlines()[0] if text else type(ex).__name__
-    if head.startswith("Error merging override "):
-        head = head[len("Error merging override "):]
-    more = [ln.strip() for ln in text.splitlines()[1:] if ln.strip()]
-    if head.endswith(":") and more:  # "... raised while composing config:" then what was raised
-        head = f"{head} {more[0]}"
-    if cause is not None and str(cause).strip():
-        head = f"{head}: {str(cause).strip().splitlines()[0]}"
-    if "Could not find" in text and "Available options" in text:
-        options = [ln.strip() for ln in text.splitlines()[2:] if ln.strip() and ":" not in ln]
-        head = f"{head}; available: {', '.join(options)}"
-    if "Could not override 'problem." in head and " not in " in head:
-        chosen = next((a.split("=", 1)[1] for a in argv if a.startswith("problem=")), "paper")
-        try:
-            from metaopt.registry import problem_parameters
-
-            head = f"{head}; allowed: {', '.join(problem_parameters(chosen))}"
-        except Exception:  # an unknown problem: its own message comes first
-            pass
-    if "hydra/sweeper/optuna" in text or "hydra/sweeper: optuna" in text:
-        head += ' (the Optuna sweeper is an optional extra: pip install -e ".[tune]")'
-    if "Could not override 'optimizer'" in text:
-        typed = next((a for a in argv if a.startswith("optimizer=")), "optimizer=NAME")
-        head = (f"{typed}: the optimizer is added to the config, not replaced: write +{typed} "
-                f"(with a plus)")
-    return head
 
 
 def _check_optimizer_names(argv: list[str]) -> None:
@@ -201,7 +162,7 @@ def _compose(overrides: list[str], argv: list[str], run_mode: RunMode = RunMode.
                                      with_log_configuration=False)
         return compose(config_name="config", overrides=overrides, return_hydra_config=hydra_config)
     except Exception as e:
-        _fail(one_line(e, argv))
+        _fail(hydra_message(e, argv))
 
 
 def _check_folder(cfg: DictConfig, key: str) -> None:
@@ -212,7 +173,7 @@ def _check_folder(cfg: DictConfig, key: str) -> None:
         folder = Path(str(OmegaConf.select(cfg, f"hydra.{key}")))
     except Exception:  # an interpolation only Hydra's run can resolve: Hydra will report it
         return
-    reason = sweep.writable(folder)
+    reason = writable(folder)
     if reason is not None:
         _fail(f"hydra.{key}={folder}: cannot be written ({reason})")
 
@@ -220,7 +181,7 @@ def _check_folder(cfg: DictConfig, key: str) -> None:
 def _prevalidate(overrides: list[str]) -> None:
     from hydra import initialize_config_module
 
-    from metaopt.app import build_job
+    from metaopt.app.job import build_job
 
     with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
         cfg = _compose(overrides, overrides, hydra_config=True)
@@ -233,18 +194,18 @@ def _prevalidate(overrides: list[str]) -> None:
 
 def _prevalidate_sweep(args: list[str]) -> None:
     """Compose and build every job of the sweep (one per distinct config but the seeds, plus one per
-    seed value: :func:`metaopt.sweep.representatives`) before it is launched."""
+    seed value: :func:`metaopt.app.expand.representatives`) before it is launched."""
     from hydra import initialize_config_module
 
-    from metaopt.app import build_job
+    from metaopt.app.job import build_job
 
     with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
         master = _compose(args, args, RunMode.MULTIRUN)
         try:
-            jobs = sweep.job_overrides(master)
+            jobs = expand.job_overrides(master)
         except Exception as e:
-            _fail(one_line(e, args))
-        for job in sweep.representatives(jobs):
+            _fail(hydra_message(e, args))
+        for job in expand.representatives(jobs):
             cfg = _compose(job, job)
             try:
                 build_job(cfg)
@@ -265,12 +226,33 @@ def _multirun_optimizer_overrides(argv: list[str]) -> list[str]:
     return ["++" + a if a.startswith("optimizer.") else a for a in argv]
 
 
+def writable(path: Path) -> str | None:
+    """Why files cannot be created in directory ``path`` (it need not exist yet), or None. Probes with a
+    temporary file, so permissions, read-only file systems and files in the way all count (as root too);
+    nothing is left behind."""
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    if not p.is_dir():
+        return f"{p} is not a directory"
+    try:
+        with tempfile.TemporaryFile(dir=p):
+            pass
+    except OSError as e:
+        return f"{p}: {e.strerror or e}"
+    return None
+
+
 def main() -> None:
     try:
-        sweep.absolute_plugin_paths()
-        sweep.load_plugins()
-    except Exception as e:
-        _fail(f"{type(e).__name__}: {e}")
+        plugins.absolute_plugin_paths()
+        plugins.load_plugins()
+    except plugins.PluginError as e:
+        _fail(str(e))
+    except ConfigError as e:  # a registration the registry refuses (a taken name)
+        _fail(f"{plugins.PLUGINS_ENV}: {one_line(e)}")
     register_configs()
     sys.argv[1:] = _multirun_optimizer_overrides(sys.argv[1:])
     argv = sys.argv[1:]

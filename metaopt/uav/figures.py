@@ -1,19 +1,19 @@
-"""The figures of one run, drawn from its files (:func:`metaopt.run_files.read_run`), so that the run
-itself and the report draw them from the same data with the same code (matplotlib, Agg backend).
+"""The figures of one mission run, drawn from its files (:class:`metaopt.uav.run_files.MissionRun`), so
+that the run itself and the report draw them from the same data with the same code (matplotlib, Agg).
 
 - :func:`mission_figure` (``mission.png``): the airspace at a few replans and at the end, in metres,
   with every aircraft's track, the threat disks where the threats were at that instant, the plan made
   then, and where UAV0 was hit or reached the target; below, UAV0's clearance to the nearest threat disk
   and its heading change per second against time, with the limits drawn;
-- :func:`convergence_figure` (``convergence.png``): the best objective and violation of the plan at
-  t = 0 against evaluations (after the paper's figure 6), one line per run;
+- ``convergence.png``: the plan at t = 0's best objective and violation against evaluations (after the
+  paper's figure 6), :func:`metaopt.figures.convergence_figure`;
 - :func:`mission_animation` (``mission.gif`` with ``output.animation=true``): the mission second by second.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -26,43 +26,14 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from metaopt.run_files import Convergence, Run, read_run  # noqa: E402
+from metaopt.figures import convergence_figure, legend_below, save  # noqa: E402
+from metaopt.uav.run_files import MissionRun as Run  # noqa: E402
 
 UAV_COLOUR, TARGET_COLOUR, PLAN_COLOUR = "tab:blue", "tab:red", "tab:green"
 THREAT_COLOURS = ("tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray")
 OUTCOME_COLOURS = {"success": "tab:green", "shot_down": "tab:red", "timeout": "tab:gray"}
 OUTCOME_MARKERS = {"success": "*", "shot_down": "X", "timeout": "s"}
 OUTCOME_WORDS = {"success": "target in range", "shot_down": "hit", "timeout": "timeout"}
-
-
-def log_x(ax: Any, lo: float, hi: float) -> None:
-    """Log x axis over ``[lo, hi]``; explicit limits keep an axis with nothing drawn on it valid."""
-    lo = max(float(lo), 1e-12)
-    hi = max(float(hi), lo * 10 if hi <= lo else float(hi))
-    ax.set_xscale("log")
-    ax.set_xlim(lo, hi)
-
-
-def legend_below(fig: Any, ax: Any, ncol: int = 2, handles: Sequence[Any] | None = None) -> None:
-    """One legend for the figure, under the axes, so that long labels never cover a curve."""
-    if handles is None:
-        handles, labels = ax.get_legend_handles_labels()
-    else:
-        labels = [h.get_label() for h in handles]
-    if not handles:
-        fig.tight_layout()
-        return
-    rows = math.ceil(len(handles) / ncol)
-    height = fig.get_size_inches()[1]
-    bottom = min(0.5, (0.17 * rows + 0.12) / height)
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, bottom, 1, 1))
-
-
-def save(fig: Any, path: Path, dpi: int = 110) -> Path:
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
 
 
 # --- what a mission figure needs from the files ---------------------------------------------------------
@@ -251,42 +222,6 @@ def mission_figure(run: Run, panels: int = 3, title: str | None = None) -> Any:
     return fig
 
 
-# --- convergence ---------------------------------------------------------------------------------------
-
-
-def convergence_figure(curves: Mapping[str, Convergence], title: str = "",
-                       colours_by_label: Mapping[str, Any] | None = None) -> Any:
-    """Best feasible objective and best violation against evaluations (log scale), one line per run.
-
-    Returns the matplotlib figure."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    cols = colours_by_label or {}
-    any_feasible = False
-    for label, c in curves.items():
-        feas = c.best_violation == 0
-        any_feasible |= bool(feas.any())
-        if feas.any():
-            ax1.step(c.evaluations[feas], c.best_objective[feas], where="post", label=label,
-                     color=cols.get(label))
-        ax2.step(c.evaluations, np.maximum(c.best_violation, 1e-12), where="post", label=label,
-                 color=cols.get(label))
-    ax1.set_ylabel("best objective (feasible)")
-    ax2.set_ylabel("best violation (1e-12 = feasible)")
-    ax2.set_yscale("log")
-    if not any_feasible:
-        ax1.text(0.5, 0.5, "no feasible point", transform=ax1.transAxes, ha="center")
-    lo = min(float(c.evaluations[0]) for c in curves.values())
-    hi = max(float(c.evaluations[-1]) for c in curves.values())
-    for ax in (ax1, ax2):
-        log_x(ax, lo, hi)
-        ax.set_xlabel("evaluations")
-        ax.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title, fontsize=10)
-    legend_below(fig, ax2, ncol=min(3, len(curves)))
-    return fig
-
-
 # --- animation -----------------------------------------------------------------------------------------
 
 
@@ -319,18 +254,17 @@ def mission_animation(run: Run, path: Path, max_frames: int = 120, fps: int = 8)
 # --- a run's figures -----------------------------------------------------------------------------------
 
 
-def draw_run(run_dir: Path, panels: int = 3, animation: bool = False) -> list[Path]:
-    """Read the run in ``run_dir`` and write its figures there (mission.png for a mission, convergence.png
-    when there is a t = 0 record, mission.gif with ``animation``); returns the files written."""
-    run = read_run(run_dir)
+def draw_mission(run: Run, panels: int = 3, animation: bool = False) -> list[Path]:
+    """Write a mission run's figures into its directory (mission.png; convergence.png when the plan at
+    t = 0 has a record; mission.gif with ``animation``); returns the files written."""
     written = []
-    if run.is_mission and len(run.trajectory):
-        written.append(save(mission_figure(run, panels), run_dir / "mission.png"))
+    if len(run.trajectory):
+        written.append(save(mission_figure(run, panels), run.path / "mission.png"))
         if animation:
-            written.append(mission_animation(run, run_dir / "mission.gif"))
+            written.append(mission_animation(run, run.path / "mission.gif"))
     if run.convergence is not None:
         r = run.result
-        title = ("plan at t = 0" if run.is_mission else str(r.get("problem", ""))) + f", seed {r.get('seed')}"
-        fig = convergence_figure({str(r.get("optimizer", "")): run.convergence}, title)
-        written.append(save(fig, run_dir / "convergence.png"))
+        fig = convergence_figure({str(r.get("optimizer", "")): run.convergence},
+                                 f"plan at t = 0, seed {r.get('seed')}")
+        written.append(save(fig, run.path / "convergence.png"))
     return written

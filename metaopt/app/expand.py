@@ -1,0 +1,68 @@
+"""The jobs of a sweep, before it runs: the overrides of every job Hydra's sweeper will launch, how many,
+and which of them to build so that every job's config is checked before any is launched."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+SEED_KEYS = ("seed", "scenario_seed")
+
+
+def _is_basic(hydra_cfg: Any) -> bool:
+    target = str(OmegaConf.select(hydra_cfg, "sweeper._target_", default="") or "")
+    return target.endswith("BasicSweeper")
+
+
+def job_overrides(master: DictConfig) -> list[list[str]]:
+    """The task overrides of every job a sweep will launch, composed as Hydra's basic sweeper does (the
+    sweeper's ``params`` then the command line's overrides, their cartesian product). For a tuning
+    sweeper's search space, whose points are drawn as it runs, each interval contributes its two ends
+    and each choice or range every value, so every value a trial can take is checked."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import IntervalSweep
+
+    params = OmegaConf.select(master, "hydra.sweeper.params", default=None) or {}
+    args = [f"{k}={v}" for k, v in params.items()] + list(master.hydra.overrides.task)
+    final: dict[str, list[str]] = {}
+    for o in OverridesParser.create().parse_overrides(args):
+        key = o.get_key_element()
+        if not o.is_sweep_override():
+            final[key] = [f"{key}={o.get_value_element_as_str()}"]
+        elif isinstance(o.value(), IntervalSweep):
+            iv = o.value()
+            final[key] = [f"{key}={iv.start!r}", f"{key}={iv.end!r}"]
+        elif o.is_discrete_sweep():
+            final[key] = [f"{key}={v}" for v in o.sweep_string_iterator()]
+        # a glob sweep's values depend on the config; Hydra checks them itself
+    return [list(x) for x in itertools.product(*final.values())]
+
+
+def sweep_size(master: DictConfig) -> int:
+    """How many jobs the sweep launches: the product of the swept values, or a tuning sweeper's
+    ``n_trials``."""
+    if not _is_basic(master.hydra):
+        n = OmegaConf.select(master, "hydra.sweeper.n_trials", default=None)
+        if isinstance(n, int):
+            return n
+    return len(job_overrides(master))
+
+
+def representatives(jobs: Sequence[Sequence[str]]) -> list[list[str]]:
+    """The jobs to compose and build so that every job's config is checked: one per distinct set of
+    overrides other than the seeds, and one more for each seed value not met yet (a seed is checked on
+    its own: any non-negative integer works with any config)."""
+    seen_rest: set[tuple[str, ...]] = set()
+    seen_seeds: set[str] = set()
+    out = []
+    for job in jobs:
+        rest = tuple(o for o in job if o.lstrip("+~").split("=")[0] not in SEED_KEYS)
+        seeds = [o for o in job if o not in rest]
+        if rest not in seen_rest or any(s not in seen_seeds for s in seeds):
+            out.append(list(job))
+            seen_rest.add(rest)
+            seen_seeds.update(seeds)
+    return out

@@ -1,0 +1,72 @@
+"""The UAV problems of ``problem=NAME``, registered with :func:`metaopt.register_problem`:
+
+- ``paper``: the paper's mission under receding horizon control (docs/problem.md sections 1 and 6), a
+  :class:`~metaopt.uav.task.MissionTask`; its parameters are the fields of
+  :class:`~metaopt.problems.uav.MissionOptions`, :class:`~metaopt.problems.uav.PlanningModel` and
+  :class:`~metaopt.problems.uav.PlanOptions`, with their defaults (a field added there is a parameter
+  here);
+- ``paper_literal``: a preset of ``paper``, the paper's planning model exactly (``PAPER_MODEL``);
+- ``paper_t0``: the plan at t = 0 of the paper's mission, a static problem (the paper's figure 6), with
+  ``n_points`` and the plan options.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from metaopt.problems.uav import (
+    PAPER_MODEL,
+    EqualStepProblem,
+    MissionOptions,
+    PlanningModel,
+    PlanOptions,
+    Scenario,
+    UavOnlinePathProblem,
+    paper_t0,
+)
+from metaopt.registry import register_preset, register_problem
+from metaopt.uav.task import MissionTask
+
+
+def _values(obj: object, cls: type) -> dict[str, object]:
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(cls)}
+
+
+@register_problem("paper")
+@dataclass(frozen=True)
+class Paper(PlanOptions, PlanningModel, MissionOptions):  # fields: mission, model, plan options
+    """The paper's mission under receding horizon control: mission, planning model and plan options."""
+
+    def __post_init__(self) -> None:
+        for part in (MissionOptions, PlanningModel, PlanOptions):
+            part.__post_init__(self)  # type: ignore[arg-type]
+
+    def build(self) -> MissionTask:
+        mission = UavOnlinePathProblem(Scenario.paper(), **_values(self, MissionOptions),
+                                       planning=PlanningModel(**_values(self, PlanningModel)),
+                                       **_values(self, PlanOptions))
+        return MissionTask(mission)
+
+
+register_preset("paper_literal", "paper", _values(PAPER_MODEL, PlanningModel),
+                "The paper's mission under the paper's planning model exactly.")
+
+
+@dataclass(frozen=True)
+class _PlanSize:
+    n_points: int = MissionOptions.n_points
+
+
+@register_problem("paper_t0")
+@dataclass(frozen=True)
+class PaperT0(PlanOptions, _PlanSize):  # fields: n_points, then the plan options
+    """The plan at t = 0 of the paper's mission (a static problem): its dimension and the plan options."""
+
+    def build(self) -> EqualStepProblem:
+        problem = paper_t0(n_points=self.n_points, **_values(self, PlanOptions))
+        # compile (or load) the kernel now, so that it is not charged to the solve's wall time
+        problem.evaluate(np.zeros((1, problem.dim)))
+        return problem
