@@ -7,6 +7,7 @@ theme:
   name: mkdocs
 nav:
   - Getting started: index.md
+  - The problem, made exact: problem.md
   - Algorithms as implemented: algorithms.md
   - What each object accepts: inputs.md
   - Results: results.md
