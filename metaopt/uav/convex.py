@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from metaopt.core import BudgetExhausted, ConfigError, Evaluator, Optimizer, ProblemError, check_number
+from metaopt.problems.uav.convex.settings import ConvexSettings
 from metaopt.registry import register
 
 
@@ -39,14 +40,14 @@ class Convex(Optimizer):
     constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5), to rank candidates.
     """
 
-    check_points: int = 9
-    minorant_slopes: int = 6
-    minorant_grid: int = 64
-    scp_iterations: int = 5
-    scp_classes: int = 1
-    max_branch_threats: int = 6
-    clearance_margin_m: float = 0.01
-    bound_safety: float = 1e-6
+    check_points: int = ConvexSettings.check_points
+    minorant_slopes: int = ConvexSettings.minorant_slopes
+    minorant_grid: int = ConvexSettings.minorant_grid
+    scp_iterations: int = ConvexSettings.scp_iterations
+    scp_classes: int = ConvexSettings.scp_classes
+    max_branch_threats: int = ConvexSettings.max_branch_threats
+    clearance_margin_m: float = ConvexSettings.clearance_margin_m
+    bound_safety: float = ConvexSettings.bound_safety
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -38,22 +38,36 @@ One module per job:
 - :mod:`.family`: the compiled parametric SOCP shared by every class and role (cvxpy loads here);
 - :mod:`.cuts`: the rows each role writes into it (clearance, minorants, slope bounds, turn tangents);
 - :mod:`.search`: the search over classes of one solve (restrictions, sequential steps, relaxations);
+- :mod:`.settings`: how thorough a solve is;
 - :mod:`.report`, :mod:`.reference`: what a solve returns, and the public entry points.
 """
 
-import cvxpy as cp  # noqa: F401 - the tests reach the solver through this package (cvx.cp)
+from importlib import import_module
+from typing import Any
 
-from .family import _FAMILIES as _FAMILIES
-from .family import _family as _family
-from .reference import ConvexReference, lower_bound_reference, relaxation_at
-from .report import STATUS_CODES, ClassResult, ConvexReport, EvaluateFn
+from .settings import ConvexSettings
+
+# Everything that needs cvxpy loads on first use (cvxpy takes about a second to import), so that the
+# settings, and the optimizer that declares them, cost nothing until a plan is solved.
+_LAZY = {"ConvexReference": ".reference", "lower_bound_reference": ".reference",
+         "relaxation_at": ".reference", "STATUS_CODES": ".report", "ClassResult": ".report",
+         "ConvexReport": ".report", "EvaluateFn": ".report", "_FAMILIES": ".family", "_family": ".family"}
 
 __all__ = [
     "STATUS_CODES",
     "ClassResult",
     "ConvexReference",
     "ConvexReport",
+    "ConvexSettings",
     "EvaluateFn",
     "lower_bound_reference",
     "relaxation_at",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "cp":  # the tests reach the solver through this package
+        return import_module("cvxpy")
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

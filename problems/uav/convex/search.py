@@ -9,7 +9,6 @@ import time
 from collections.abc import Callable
 from dataclasses import replace as _replace
 from itertools import product
-from typing import TYPE_CHECKING
 
 import cvxpy as cp
 import numpy as np
@@ -27,15 +26,13 @@ from .cuts import (
 from .family import _FREE, _OPTIMAL, _family
 from .plan import _ellipse_box, _Plan, _polygon_distance, _signature, _slope_cap
 from .report import ClassResult, ConvexReport, EvaluateFn
-
-if TYPE_CHECKING:
-    from .reference import ConvexReference
+from .settings import ConvexSettings
 
 
 class _Run:
     """The state of one :meth:`ConvexReference.solve`."""
 
-    def __init__(self, ref: ConvexReference, plan: _Plan, problem: EqualStepProblem, rep: ConvexReport,
+    def __init__(self, ref: ConvexSettings, plan: _Plan, problem: EqualStepProblem, rep: ConvexReport,
                  evaluate: EvaluateFn | None, on_iteration: Callable[[], bool] | None) -> None:
         self.ref, self.plan, self.problem, self.rep = ref, plan, problem, rep
         self._evaluate = evaluate
