@@ -4,7 +4,6 @@ used directly, configs and errors, and ``python -m metaopt`` end to end."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import subprocess
@@ -15,7 +14,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import yaml
 from conftest import Downhill, Trap
 from conftest import RecordingProxy as Proxy  # the shared probes and recording proxy
 from metaopt.problems.functions import BenchmarkFunction
@@ -312,17 +310,6 @@ def test_nevergrad_converges_on_the_shifted_rotated_sphere(method, workers):
 
 
 # --- configuration and errors --------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("name", ["cmaes", "nevergrad"])
-def test_yaml_lists_every_parameter_with_its_default(name):
-    cfg = yaml.safe_load((ROOT / "conf" / "optimizer" / f"{name}.yaml").read_text())
-    cls = metaopt.optimizer_class(name)
-    fields = {f.name: f.default for f in dataclasses.fields(cls) if f.name != "constraint_rule"}
-    assert cfg["name"] == name
-    assert set(cfg) - {"defaults", "name"} == set(fields)
-    for k, default in fields.items():
-        assert cfg[k] == default, k
 
 
 def test_registered():

@@ -15,7 +15,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import yaml
 from conftest import Downhill, RecordingProxy, Trap
 
 import metaopt
@@ -176,15 +175,19 @@ def test_same_seed_same_result_and_no_global_randomness(name):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_yaml_lists_every_parameter_with_its_dataclass_default(name):
-    path = ROOT / "conf" / "optimizer" / f"{name}.yaml"
-    assert path.is_file(), f"a shipped optimizer has conf/optimizer/{name}.yaml"
-    cfg = yaml.safe_load(path.read_text())
+def test_the_config_of_every_optimizer_is_its_dataclass_defaults(name):
+    """``+optimizer=NAME`` composes to every parameter with its dataclass default (one home for each
+    default: the dataclass; no YAML file repeats them) and builds the optimizer it describes."""
+    from hydra import compose, initialize_config_module
+    from omegaconf import OmegaConf
+
+    from metaopt.app.schema import register_configs
+
+    register_configs()
+    with initialize_config_module(config_module="metaopt.conf", version_base="1.3"):
+        cfg = OmegaConf.to_container(compose(config_name="config", overrides=[f"+optimizer={name}"]).optimizer)
     cls = metaopt.optimizer_class(name)
     fields = {f.name: f.default for f in dataclasses.fields(cls) if f.init and f.name != "constraint_rule"}
-    assert cfg["name"] == name
-    assert set(cfg) - {"defaults", "name"} == set(fields)
-    for k, default in fields.items():
-        assert cfg[k] == default, k
-    # and the config builds the optimizer it describes
-    assert metaopt.make(name, **{k: cfg[k] for k in fields}).params() == metaopt.make(name).params()
+    assert cfg.pop("name") == name
+    assert cfg == fields
+    assert metaopt.make(name, **cfg).params() == metaopt.make(name).params()

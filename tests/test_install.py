@@ -71,15 +71,16 @@ def test_packages_come_from_the_wheel(installed):
     out = _run([installed.py, "-c",
                 "import metaopt, metaopt.conf, metaopt.problems.uav, importlib.resources as r; "
                 "print(metaopt.__file__); print(metaopt.conf.__file__); print(metaopt.problems.uav.__file__); "
-                "print(sorted(p.name for d in ('optimizer', 'problem') for p in (r.files('metaopt.conf') / d).iterdir())); "
-                "print(metaopt.available())"],
+                "print(sorted(p.name for p in r.files('metaopt.conf').iterdir())); "
+                "print(metaopt.available(), metaopt.available_problems()); "
+                "import metaopt.problems.uav.convex.reference, metaopt.problems.uav.ceiling.kernels, "
+                "metaopt.app.cli, metaopt.uav.report_figures, metaopt.report.cli"],
                cwd=installed.cwd, env=installed.env).stdout.splitlines()
     for line in out[:3]:
         assert Path(line).resolve().is_relative_to(installed.site.resolve()), line
         assert not Path(line).resolve().is_relative_to(REPO), line
-    for name in ("iwpa.yaml", "wpa.yaml", "paper.yaml", "paper_t0.yaml"):
-        assert repr(name) in out[3], out[3]
-    assert "'iwpa'" in out[4] and "'wpa'" in out[4]
+    assert "'config.yaml'" in out[3] and "'experiment'" in out[3], out[3]
+    assert "'iwpa'" in out[4] and "'wpa'" in out[4] and "'paper_literal'" in out[4], out[4]
 
 
 def test_the_wheel_installs_metaopt_alone(installed):
