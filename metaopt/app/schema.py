@@ -162,13 +162,13 @@ def register_configs() -> None:
     for name in available():
         schema = optimizer_schema(name)
         cs.store(group="schema/optimizer", name=name, node=schema)
-        if name not in shipped:  # an optimizer without a YAML file (all but a user's presets): its defaults are its config
+        if name not in shipped:  # no YAML file: its defaults are its config
             cs.store(group="optimizer", name=name, node=schema)
     shipped = _shipped("problem")
     for name in available_problems():
         schema = problem_schema(name)
         cs.store(group="schema/problem", name=name, node=schema)
-        if name not in shipped:  # a problem without a YAML file: its (or its preset's) defaults are its config
+        if name not in shipped:  # no YAML file: its defaults are its config
             cs.store(group="problem", name=name, node=schema)
     for alias, name in _PROBLEM_ALIASES.items():
         cs.store(group="schema/problem", name=alias, node=problem_schema(name))
