@@ -26,7 +26,6 @@ import datetime
 import logging
 import math
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -37,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy
+from _pages import write_blocks
 from metaopt.problems.functions import FUNCTIONS, BenchmarkFunction
 from scipy import stats
 from scipy.optimize import NonlinearConstraint, differential_evolution
@@ -45,12 +44,11 @@ from scipy.optimize import NonlinearConstraint, differential_evolution
 import metaopt
 from metaopt import Budget, Ranking
 from metaopt.catalog import make_static
+from metaopt.machine import machine_line
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "baselines.md"
-BEGIN, END = "<!-- BEGIN GENERATED: benchmarks/bench_baselines.py -->", "<!-- END GENERATED -->"
-BEGIN_WRAPPERS = "<!-- BEGIN GENERATED: benchmarks/bench_baselines.py, part wrappers -->"
-PARTS = ("peers", "wrappers")
+PARTS = ("peers", "wrappers")  # each writes its own block of docs/baselines.md: bench_baselines.PART
 SOLVED = 1e-8  # errors below this count as 0 in the significance test (the CEC convention)
 FEASIBLE_BOUND = 1e6  # every feasible paper_t0 objective is below this (turns + lengths + threat terms)
 
@@ -79,8 +77,6 @@ def _quiet_pyswarms() -> None:
 _quiet_pyswarms()
 import cma  # noqa: E402
 import nevergrad as ng  # noqa: E402
-import pymoo  # noqa: E402
-import pyswarms  # noqa: E402
 from pymoo.algorithms.soo.nonconvex.ga import GA as PymooGA  # noqa: E402
 from pymoo.core.problem import Problem as PymooProblem  # noqa: E402
 from pymoo.operators.crossover.sbx import SBX  # noqa: E402
@@ -515,13 +511,6 @@ def wall_summary(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
-def machine(libraries: str) -> str:
-    versions = (f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-                f"{libraries}")
-    return f"{platform.platform()}, {platform.processor() or platform.machine()}, " \
-           f"{os.cpu_count()} CPUs; {versions}"
-
-
 def _legend() -> str:
     return ("Values are errors f(x_best) - f* for the functions and the objective (the paper's cost, all "
             "constraints met) for paper_t0; *infeasible* counts runs whose best point broke a constraint "
@@ -535,11 +524,10 @@ def _command(argv: list[str]) -> str:
 
 def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: float) -> str:
     return "\n".join([
-        BEGIN,
         "",
         f"Command: `{_command(argv)}`  ",
         f"Date: {datetime.date.today().isoformat()}; total time {elapsed:.0f} s  ",
-        f"Machine: {machine(f'pyswarms {pyswarms.__version__}, pymoo {pymoo.__version__}')}  ",
+        f"{machine_line(['scipy', 'pyswarms', 'pymoo'])}  ",
         f"Budget: {args.evaluations} evaluations per run; D = {args.dim} for the functions (paper_t0: "
         f"D = 9); {args.seeds} seeds per cell (seed s also draws instance s of each function).",
         "",
@@ -551,8 +539,7 @@ def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: 
         "",
         count_summary(rows, args.evaluations),
         "",
-        END,
-    ])
+    ]) + "\n"
 
 
 def ngopt_choice(dim: int, budget: int, workers: int) -> str:
@@ -572,13 +559,11 @@ def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], ar
                         for _, w in NG_RUNS[:1] for d in sorted({args.dim, 9})) if ng_rows else ""
     ngopt = (f" NGOpt with {NG_RUNS[0][1]} workers at {args.ng_evaluations} evaluations runs {choices}."
              if ng_rows else "")
-    libraries = f"cma {cma.__version__}, nevergrad {ng.__version__}"
     return "\n".join([
-        BEGIN_WRAPPERS,
         "",
         f"Command: `{_command(argv)}`  ",
         f"Date: {datetime.date.today().isoformat()}; total time {elapsed:.0f} s  ",
-        f"Machine: {machine(libraries)}  ",
+        f"{machine_line(['scipy', 'cma', 'nevergrad'])}  ",
         f"Budget: {args.evaluations} evaluations per run for cmaes, {args.ng_evaluations} for nevergrad; "
         f"D = {args.dim} for the functions (paper_t0: D = 9); {args.wrapper_seeds} seeds per cell (seed s "
         f"also draws instance s of each function).{ngopt}",
@@ -591,18 +576,7 @@ def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], ar
         "",
         *([count_summary(cma_rows, args.evaluations), ""] if cma_rows else []),
         *([count_summary(ng_rows, args.ng_evaluations), ""] if ng_rows else []),
-        END,
-    ])
-
-
-def write_doc(section: str, begin: str = BEGIN) -> None:
-    """Replace the generated block that starts with ``begin`` (appended at the end if there is none)."""
-    text = DOC.read_text() if DOC.exists() else "# Baselines\n"
-    if begin not in text:
-        text = text.rstrip("\n") + "\n\n" + begin + "\n" + END + "\n"
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(END, 1)
-    DOC.write_text(head + section + tail)
+    ]) + "\n"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -627,12 +601,12 @@ def main(argv: list[str] | None = None) -> None:
         ap.error(f"--only={args.only!r}: allowed parts are {', '.join(PARTS)}")
     chosen = set(args.optimizers.split(","))
     names = args.problems.split(",")
-    sections: list[tuple[str, str]] = []
+    sections: dict[str, str] = {}  # block of docs/baselines.md -> its text
     pairs = [p for p in PAIRS if p.ours.split()[0].strip(",") in chosen]
     if "peers" in parts and pairs:
         t0 = time.perf_counter()
         rows = run_all(args.dim, names, args.seeds, args.evaluations, pairs)
-        sections.append((BEGIN, report(rows, argv, args, time.perf_counter() - t0)))
+        sections["bench_baselines.peers"] = report(rows, argv, args, time.perf_counter() - t0)
     cma_pairs = [p for p in WRAPPER_PAIRS if p.ours == "cmaes" and "cmaes" in chosen]
     ng_pairs = [p for p in WRAPPER_PAIRS if p.ours.startswith("nevergrad") and "nevergrad" in chosen]
     if "wrappers" in parts and (cma_pairs or ng_pairs):
@@ -641,14 +615,12 @@ def main(argv: list[str] | None = None) -> None:
             warnings.simplefilter("ignore")  # nevergrad's advice on settings, alike on both sides
             cma_rows = run_all(args.dim, names, args.wrapper_seeds, args.evaluations, cma_pairs)
             ng_rows = run_all(args.dim, names, args.wrapper_seeds, args.ng_evaluations, ng_pairs)
-        sections.append((BEGIN_WRAPPERS,
-                         report_wrappers(cma_rows, ng_rows, argv, args, time.perf_counter() - t0)))
-    for begin, section in sections:
+        sections["bench_baselines.wrappers"] = report_wrappers(cma_rows, ng_rows, argv, args,
+                                                               time.perf_counter() - t0)
+    for section in sections.values():
         print(section)
-        if not args.no_write:
-            write_doc(section, begin)
-    if not args.no_write:
-        print(f"written into {DOC}", file=sys.stderr)
+    if not args.no_write and sections:
+        write_blocks({DOC: sections})
 
 
 if __name__ == "__main__":

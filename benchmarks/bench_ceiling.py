@@ -8,21 +8,17 @@ seed, the ceiling time, the straight-line lower bound, the passes, states explor
 it times the numba kernel against its numpy twin on ``--numpy-seeds`` (alternately, same results
 checked). ``--sweep`` repeats the search at other resolutions (``CELLxTURN``: position cell in metres
 and turn step in degrees) to show what a finer search changes. ``--write-docs`` rewrites the matching
-generated block of docs/ceiling.md.
+generated block of docs/ceiling.md (``bench_ceiling.seeds`` or ``bench_ceiling.sweep``).
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
-import sys
 import time
-from datetime import date
 from pathlib import Path
 
-import numpy as np
+from _pages import command, provenance, write_blocks
 from metaopt.problems.uav import Scenario, UavOnlinePathProblem
 from metaopt.problems.uav.ceiling import CeilingSettings, ceiling, search
 
@@ -30,16 +26,6 @@ from metaopt.ceiling import parse_seeds
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "ceiling.md"
-
-
-def _block(name: str) -> tuple[str, str]:
-    return f"<!-- BEGIN GENERATED: bench_ceiling {name} -->", f"<!-- END GENERATED: bench_ceiling {name} -->"
-
-
-def _machine(command: str) -> str:
-    return (f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores (one used), "
-            f"{platform.platform()}, Python {sys.version.split()[0]}, numpy {np.__version__}; run on "
-            f"{date.today().isoformat()}, `{command}`.")
 
 
 def per_seed(mission: UavOnlinePathProblem, seeds: list[int]) -> list[str]:
@@ -114,16 +100,6 @@ def sweep(mission: UavOnlinePathProblem, seeds: list[int], resolutions: list[str
     return lines
 
 
-def _write_docs(name: str, lines: list[str]) -> None:
-    begin, end = _block(name)
-    text = DOC.read_text()
-    if begin not in text or end not in text:
-        raise SystemExit(f"{DOC}: no generated block {name!r}")
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    DOC.write_text(head + begin + "\n" + "\n".join(lines) + "\n" + end + tail)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", nargs="+", default=["0-9"])
@@ -132,7 +108,8 @@ def main() -> None:
     ap.add_argument("--resolutions", nargs="+", default=["100x5", "50x5", "25x5", "50x2.5"])
     ap.add_argument("--write-docs", action="store_true")
     args = ap.parse_args()
-    command = "python benchmarks/bench_ceiling.py " + " ".join(sys.argv[1:])
+    # the search is single-threaded: one core of those named is used
+    head = provenance(command()) + " One core used."
     mission = UavOnlinePathProblem(Scenario.paper())
     t0 = time.perf_counter()
     search(mission, 0, CeilingSettings(cell_m=400.0))  # load (or compile) the kernel outside the timings
@@ -140,14 +117,14 @@ def main() -> None:
     print(f"kernel load: {time.perf_counter() - t0:.2f} s")
     seeds = parse_seeds(args.seeds)
     if args.sweep:
-        lines = [_machine(command), "", *sweep(mission, seeds, args.resolutions)]
+        lines = [head, "", *sweep(mission, seeds, args.resolutions)]
         name = "sweep"
     else:
-        lines = [_machine(command), "", *per_seed(mission, seeds), "", "numba against numpy:", "",
+        lines = [head, "", *per_seed(mission, seeds), "", "numba against numpy:", "",
                  *kernels(mission, parse_seeds(args.numpy_seeds))]
         name = "seeds"
     if args.write_docs:
-        _write_docs(name, lines)
+        write_blocks({DOC: {f"bench_ceiling.{name}": "\n".join(lines) + "\n"}})
 
 
 if __name__ == "__main__":

@@ -12,16 +12,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
+from _pages import provenance, write_blocks
 from metaopt.problems.uav import Scenario, UavOnlinePathProblem
 
 import metaopt
@@ -29,7 +28,7 @@ from metaopt import catalog
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "performance.md"
-BEGIN, END = "<!-- BEGIN GENERATED: bench_realtime -->", "<!-- END GENERATED: bench_realtime -->"
+BLOCK = "bench_realtime"  # the same block in docs/performance.md and README.md
 
 
 KERNEL_CASES = [("equal_step", "static"), ("equal_step", "predicted"), ("equal_step", "robust"),
@@ -139,10 +138,7 @@ def main() -> None:
         print(s, flush=True)
         lines.append(s)
 
-    emit(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-         f"{platform.platform()}, Python {platform.python_version()}, numpy {np.__version__}; "
-         f"run on {date.today().isoformat()}, `python benchmarks/bench_realtime.py --repeats "
-         f"{args.repeats}`.")
+    emit(provenance(f"python benchmarks/bench_realtime.py --repeats {args.repeats}"))
     emit()
     emit("### Objective throughput (the paper's plan at t = 0, D = 9, 3 threats, one thread)")
     emit()
@@ -202,12 +198,8 @@ def main() -> None:
              f"{r['terminal_time_s']:.1f} | {r['plan_median_s']:.3f} |")
 
     if args.write_docs:
-        for path in (DOC, ROOT / "README.md"):
-            text = path.read_text()
-            head, rest = text.split(BEGIN, 1)
-            tail = rest.split(END, 1)[1]
-            path.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
-            print(f"wrote {path.relative_to(ROOT)}")
+        block = "\n".join(lines) + "\n"
+        write_blocks({DOC: {BLOCK: block}, ROOT / "README.md": {BLOCK: block}})
 
 
 if __name__ == "__main__":

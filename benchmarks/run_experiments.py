@@ -39,6 +39,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from metaopt import docblocks
+
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "docs" / "results"
 REPORT_SEEDS = (1000, 1100)
@@ -47,7 +49,6 @@ PARTS = {
     "study": ["study_table1", "study_budget", "study_cmaes", "study_deadline"],
     "planning": ["planning", "planning_de", "planning_horizon_de", "planning_horizon"],
 }
-BEGIN, END = "<!-- BEGIN GENERATED: {} -->", "<!-- END GENERATED: {} -->"
 
 
 def sh(args: list[str]) -> None:
@@ -458,16 +459,8 @@ def _level(value: Any) -> str:
 
 
 def write_section(part: str, body: list[str]) -> None:
-    path = ROOT / "docs" / "results.md"
-    text = path.read_text() if path.exists() else "# Results\n"
-    begin, end = BEGIN.format(part), END.format(part)
-    block = begin + "\n" + "\n".join(body).rstrip() + "\n" + end
-    if begin in text:
-        head, rest = text.split(begin, 1)
-        text = head + block + rest.split(end, 1)[1]
-    else:
-        text = text.rstrip() + "\n\n" + block + "\n"
-    path.write_text(text)
+    block = "\n".join(body).rstrip() + "\n"
+    docblocks.replace_block(ROOT / "docs" / "results.md", f"run_experiments.{part}", block)
     print(f"wrote the {part} part of docs/results.md")
 
 

@@ -26,13 +26,14 @@ def _blocks(kind: str) -> list[str]:
 
 
 def test_the_page_shows_the_example_files_as_they_are():
-    text = PAGE.read_text()
-    names = re.findall(r"<!-- BEGIN EXAMPLE (\S+) -->", text)
-    assert names == ["docs/examples/my_optimizer.py", "docs/examples/my_problem.py"]
+    from metaopt import docblocks
+
+    names = [n for n in docblocks.block_names(PAGE) if n.startswith("example:")]
+    assert names == ["example:docs/examples/my_optimizer.py", "example:docs/examples/my_problem.py"]
     for name in names:
-        begin = f"<!-- BEGIN EXAMPLE {name} -->\n```python\n"
-        block = text[text.index(begin) + len(begin):text.index("```\n<!-- END EXAMPLE -->", text.index(begin))]
-        assert block == (ROOT / name).read_text(), name
+        source = (ROOT / name.removeprefix("example:")).read_text()
+        stale = docblocks.check_block(PAGE, name, f"```python\n{source}```\n")
+        assert not stale, stale
 
 
 def _load(path: Path):

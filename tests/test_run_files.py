@@ -192,8 +192,9 @@ def test_the_app_writes_its_files_then_draws_from_them(tmp_path):
 
 
 def test_docs_list_the_declared_columns():
-    text = (Path(__file__).resolve().parents[1] / "docs" / "files.md").read_text()
+    from metaopt import docblocks
+
+    page = Path(__file__).resolve().parents[1] / "docs" / "files.md"
     for fmt in (run_files.TRAJECTORY, run_files.PLANS, run_files.CONVERGENCE):
-        begin = f"<!-- BEGIN COLUMNS {fmt.file_name} -->\n"
-        block = text[text.index(begin) + len(begin):text.index("<!-- END COLUMNS -->", text.index(begin))]
+        block = docblocks.read_block(page, f"columns:{fmt.file_name}")
         assert block.strip() == fmt.describe(), fmt.file_name
