@@ -4,7 +4,8 @@ Where scipy has the method it is called (Wilcoxon signed-rank, Friedman, the exa
 McNemar's test, the Wilson interval); what scipy lacks is written here: Holm's step-down correction, the
 matched-pairs rank-biserial correlation, average ranks, quantiles that tolerate ``+inf`` (an infeasible
 or failed run ranked worst: numpy's interpolation gives ``nan`` there, see the tests), best-so-far step
-interpolation and runtime ECDFs in the style of COCO.
+interpolation, runtime ECDFs in the style of COCO, and the power of the exact McNemar test by
+simulation (how many paired missions a comparison of success rates needs).
 
 Conventions: smaller is better for every metric passed to the tests; ``+inf`` stands for "worst"
 (infeasible plan, mission not achieved) and is handled by rank-based methods exactly; ``nan`` means
@@ -13,6 +14,7 @@ Conventions: smaller is better for every metric passed to the tests; ``+inf`` st
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Sequence
@@ -29,7 +31,10 @@ __all__ = [
     "average_ranks",
     "friedman",
     "holm",
+    "mcnemar_detectable_difference",
     "mcnemar_exact",
+    "mcnemar_pairs_for_power",
+    "mcnemar_power",
     "median_iqr",
     "paired_differences",
     "quantile",
@@ -99,6 +104,57 @@ def mcnemar_exact(x: ArrayLike, y: ArrayLike) -> McNemarTest:
     if b + c == 0:
         return McNemarTest(n, b, c, math.nan, ra, rb, "n < 1" if n == 0 else "no discordant pair")
     return McNemarTest(n, b, c, float(_st.binomtest(b, b + c, 0.5).pvalue), ra, rb)
+
+
+def mcnemar_power(n: int, p10: float, p01: float, alpha: float = 0.05, trials: int = 4000,
+                  seed: int | np.random.Generator = 0) -> float:
+    """Power of :func:`mcnemar_exact` at level ``alpha`` on ``n`` pairs whose discordant cells have
+    probabilities ``p10`` (only A succeeds) and ``p01`` (only B succeeds): the share of ``trials``
+    simulated tables (multinomial draws from a Generator made from ``seed``) that the test rejects."""
+    if n < 0 or min(p10, p01) < 0 or p10 + p01 > 1 + 1e-12:
+        raise ValueError(f"mcnemar_power: need n >= 0 and cell probabilities summing to <= 1, got n={n}, "
+                         f"p10={p10}, p01={p01}")
+    rng = np.random.default_rng(seed)
+    cells = rng.multinomial(n, [p10, p01, 1.0 - p10 - p01], size=trials)
+    # many draws share their discordant cells: test each distinct (b, c) once
+    tables, counts = np.unique(cells[:, :2], axis=0, return_counts=True)
+    hits = sum(int(k) for (b, c), k in zip(tables.tolist(), counts, strict=True)
+               if _mcnemar_rejects(b, c, alpha))
+    return hits / trials
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _mcnemar_rejects(b: int, c: int, alpha: float) -> bool:
+    # kept across calls: a search over n (mcnemar_pairs_for_power) meets the same tables again and again
+    return b + c > 0 and _st.binomtest(b, b + c, 0.5).pvalue < alpha
+
+
+def mcnemar_pairs_for_power(p_a: float, p_b: float, power: float = 0.8) -> int:
+    """Pairs that :func:`mcnemar_exact` needs to tell success rates ``p_a`` from ``p_b`` with this power
+    (alpha 0.05), the failures of the two arms taken as independent, so that the discordant cells are
+    ``p_a (1 - p_b)`` and ``p_b (1 - p_a)`` (correlated failures need fewer pairs). Found by growing
+    ``n`` by 15 % until the simulated power is reached (at most 5000), then bisecting to within 5 pairs;
+    the answer is a pair count whose simulated power reaches ``power`` (or 5000)."""
+    p10, p01 = p_a * (1 - p_b), p_b * (1 - p_a)
+    n = 50
+    while mcnemar_power(n, p10, p01) < power and n < 5000:
+        n = int(n * 1.15) + 1
+    lo, hi = max(n // 1.15 - 1, 10), n
+    while hi - lo > 5:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if mcnemar_power(int(mid), p10, p01) < power else (lo, mid)
+    return int(hi)
+
+
+def mcnemar_detectable_difference(n: int, base: float, power: float = 0.8) -> float:
+    """Smallest drop of the success rate below ``base``, in steps of 0.01, that :func:`mcnemar_exact` on
+    ``n`` pairs detects with this power (alpha 0.05; independent failures, as in
+    :func:`mcnemar_pairs_for_power`); ``nan`` when no drop down to a rate of 0 is detected."""
+    for drop in np.arange(0.01, base, 0.01):
+        other = base - drop
+        if mcnemar_power(n, base * (1 - other), other * (1 - base)) >= power:
+            return float(drop)
+    return math.nan
 
 
 def holm(pvalues: ArrayLike) -> NDArray[np.float64]:

@@ -213,6 +213,47 @@ def test_mcnemar_exact_edges():
         stats.mcnemar_exact([1, 0], [1])
 
 
+def _mcnemar_power_exact(n, p10, p01, alpha=0.05):
+    """The power summed over every (b, c, rest) table of n pairs, weighted by its multinomial probability."""
+    total = 0.0
+    for b in range(n + 1):
+        for c in range(n + 1 - b):
+            if b + c and sst.binomtest(b, b + c, 0.5).pvalue < alpha:
+                total += sst.multinomial.pmf([b, c, n - b - c], n, [p10, p01, 1 - p10 - p01])
+    return total
+
+
+@pytest.mark.parametrize("n, p10, p01", [(30, 0.3, 0.05), (20, 0.2, 0.2), (40, 0.12, 0.03)])
+def test_mcnemar_power_agrees_with_the_exact_sum(n, p10, p01):
+    exact = _mcnemar_power_exact(n, p10, p01)
+    sim = stats.mcnemar_power(n, p10, p01)
+    se = math.sqrt(max(exact * (1 - exact), 1e-4) / 4000)
+    assert abs(sim - exact) < 4 * se, (sim, exact)
+    assert stats.mcnemar_power(n, p10, p01, seed=1) != sim or exact in (0.0, 1.0)  # a new stream draws anew
+    assert stats.mcnemar_power(n, p10, p01) == sim  # the same seed, the same figure
+
+
+def test_mcnemar_power_edges():
+    assert stats.mcnemar_power(40, 0.0, 0.0) == 0.0  # no discordant pair: never rejected
+    assert stats.mcnemar_power(100, 0.5, 0.0) == 1.0
+    assert stats.mcnemar_power(50, 0.1, 0.1) <= 0.05 + 4 * math.sqrt(0.05 * 0.95 / 4000)  # the exact test is
+    with pytest.raises(ValueError, match="p10=0.8"):  # conservative at no difference
+        stats.mcnemar_power(10, 0.8, 0.3)
+
+
+def test_mcnemar_pairs_and_detectable_difference():
+    n = stats.mcnemar_pairs_for_power(0.95, 0.80)
+    assert stats.mcnemar_power(n, 0.95 * 0.20, 0.80 * 0.05) >= 0.8
+    assert stats.mcnemar_power(max(n - 30, 1), 0.95 * 0.20, 0.80 * 0.05) < 0.8  # and not far above the need
+    assert stats.mcnemar_pairs_for_power(0.90, 0.80) > n  # a smaller difference needs more pairs
+    d50 = stats.mcnemar_detectable_difference(50, 0.9)
+    d200 = stats.mcnemar_detectable_difference(200, 0.9)
+    assert 0 < d200 < d50 < 0.9
+    other = 0.9 - d200
+    assert stats.mcnemar_power(200, 0.9 * (1 - other), other * (1 - 0.9)) >= 0.8
+    assert math.isnan(stats.mcnemar_detectable_difference(3, 0.5))  # three pairs never reach p < 0.05
+
+
 def test_step_interp_best_so_far():
     out = stats.step_interp([10, 20, 40], [5.0, 3.0, 1.0], [5, 10, 15, 20, 39, 40, 100])
     assert np.isnan(out[0])
