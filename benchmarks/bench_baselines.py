@@ -522,14 +522,16 @@ def _command(argv: list[str]) -> str:
     return "python benchmarks/bench_baselines.py" + ("" if not argv else " " + " ".join(argv))
 
 
-def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: float) -> str:
+def _section(argv: list[str], elapsed: float, libraries: list[str], budget: str, rows: list[Row],
+             counts: list[str]) -> str:
+    """A generated block of docs/baselines.md: how it was made, the budget, the legend, the comparison
+    table, the wall-time ratios and the evaluation counts (``counts``, one table a part)."""
     return "\n".join([
         "",
         f"Command: `{_command(argv)}`  ",
         f"Date: {datetime.date.today().isoformat()}; total time {elapsed:.0f} s  ",
-        f"{machine_line(['scipy', 'pyswarms', 'pymoo'])}  ",
-        f"Budget: {args.evaluations} evaluations per run; D = {args.dim} for the functions (paper_t0: "
-        f"D = 9); {args.seeds} seeds per cell (seed s also draws instance s of each function).",
+        f"{machine_line(libraries)}  ",
+        budget,
         "",
         _legend(),
         "",
@@ -537,9 +539,15 @@ def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: 
         "",
         wall_summary(rows),
         "",
-        count_summary(rows, args.evaluations),
-        "",
+        *(line for count in counts for line in (count, "")),
     ]) + "\n"
+
+
+def report(rows: list[Row], argv: list[str], args: argparse.Namespace, elapsed: float) -> str:
+    budget = (f"Budget: {args.evaluations} evaluations per run; D = {args.dim} for the functions (paper_t0: "
+              f"D = 9); {args.seeds} seeds per cell (seed s also draws instance s of each function).")
+    return _section(argv, elapsed, ["scipy", "pyswarms", "pymoo"], budget, rows,
+                    [count_summary(rows, args.evaluations)])
 
 
 def ngopt_choice(dim: int, budget: int, workers: int) -> str:
@@ -554,29 +562,16 @@ def ngopt_choice(dim: int, budget: int, workers: int) -> str:
 
 def report_wrappers(cma_rows: list[Row], ng_rows: list[Row], argv: list[str], args: argparse.Namespace,
                     elapsed: float) -> str:
-    rows = cma_rows + ng_rows
     choices = "; ".join(f"D = {d}: {ngopt_choice(d, args.ng_evaluations, w)}"
                         for _, w in NG_RUNS[:1] for d in sorted({args.dim, 9})) if ng_rows else ""
     ngopt = (f" NGOpt with {NG_RUNS[0][1]} workers at {args.ng_evaluations} evaluations runs {choices}."
              if ng_rows else "")
-    return "\n".join([
-        "",
-        f"Command: `{_command(argv)}`  ",
-        f"Date: {datetime.date.today().isoformat()}; total time {elapsed:.0f} s  ",
-        f"{machine_line(['scipy', 'cma', 'nevergrad'])}  ",
-        f"Budget: {args.evaluations} evaluations per run for cmaes, {args.ng_evaluations} for nevergrad; "
-        f"D = {args.dim} for the functions (paper_t0: D = 9); {args.wrapper_seeds} seeds per cell (seed s "
-        f"also draws instance s of each function).{ngopt}",
-        "",
-        _legend(),
-        "",
-        table(rows),
-        "",
-        wall_summary(rows),
-        "",
-        *([count_summary(cma_rows, args.evaluations), ""] if cma_rows else []),
-        *([count_summary(ng_rows, args.ng_evaluations), ""] if ng_rows else []),
-    ]) + "\n"
+    budget = (f"Budget: {args.evaluations} evaluations per run for cmaes, {args.ng_evaluations} for "
+              f"nevergrad; D = {args.dim} for the functions (paper_t0: D = 9); {args.wrapper_seeds} seeds "
+              f"per cell (seed s also draws instance s of each function).{ngopt}")
+    counts = ([count_summary(cma_rows, args.evaluations)] if cma_rows else []) + \
+        ([count_summary(ng_rows, args.ng_evaluations)] if ng_rows else [])
+    return _section(argv, elapsed, ["scipy", "cma", "nevergrad"], budget, cma_rows + ng_rows, counts)
 
 
 def main(argv: list[str] | None = None) -> None:
