@@ -5,9 +5,6 @@ commands); the tables come from _study_tables and _study_claims."""
 
 from __future__ import annotations
 
-import os
-import platform
-import subprocess
 from datetime import date
 from pathlib import Path
 
@@ -26,15 +23,12 @@ from _study_tables import (
 )
 
 from metaopt import docblocks
+from metaopt.machine import machine_line
 
 PAGE = ROOT / "docs" / "results.md"
 RESULTS = ROOT / "docs" / "results"
 REPORT_SEEDS = (1000, 1100)
 TUNING_SEEDS = "100-149"
-
-
-def git(*args: str) -> str:
-    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
 
 def figure(name: str, file: str, caption: str) -> list[str]:
@@ -46,19 +40,15 @@ def figure(name: str, file: str, caption: str) -> list[str]:
 
 def header(minutes: float, commands: list[str], job_minutes: float, ceiling: bool = False,
            run: bool = True) -> list[str]:
-    """How a section was made: commit, machine and date; the jobs' time and this invocation's; the seeds;
-    the commands."""
+    """How a section was made: machine (with metaopt's commit, ``+dirty`` for uncommitted changes) and
+    date; the jobs' time and this invocation's; the seeds; the commands."""
     ceiling_note = " and the ceiling's search time" if ceiling else ""
     invocation = (f"This invocation of `python benchmarks/run_experiments.py` took {minutes:.1f} minutes; "
                   "jobs that an earlier, interrupted invocation had finished are resumed, not rerun, so "
                   "that figure alone can understate a run from nothing" if run else
                   f"This page was written with `--no-sweeps` from the finished sweeps ({minutes:.1f} "
                   "minutes of reporting)")
-    commit = git("rev-parse", "--short", "HEAD")
-    dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
-    return [f"- commit: `{commit}`{' (with uncommitted changes)' if dirty else ''}; machine: "
-            f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python "
-            f"{platform.python_version()}; date: {date.today().isoformat()}",
+    return [f"- {machine_line(['scipy', 'pandas'])}; date: {date.today().isoformat()}",
             f"- time: the jobs of this part (each mission's wall time{ceiling_note}, summed; process "
             f"start-up not counted) add up to {job_minutes:.1f} minutes of one core; they "
             f"run two at a time through hydra/launcher=parallel, so wall times per replan include that "
