@@ -49,9 +49,9 @@ def measure() -> dict[str, float]:
     """One repeat of every figure on the code importable as ``metaopt`` (this process's sys.path)."""
     import numpy as np
     from metaopt.problems.functions import BenchmarkFunction
+    from metaopt.problems.uav import paper_t0
 
     import metaopt
-    from metaopt import catalog
 
     sphere = BenchmarkFunction("sphere", DIM)
 
@@ -84,7 +84,7 @@ def measure() -> dict[str, float]:
     out["ranking_better_scalar"] = _per_call_us(lambda: rank.better(fa, va, fb, vb), 20_000)
     out["ranking_best_100"] = _per_call_us(lambda: rank.best(f, v), 20_000)
 
-    plan = catalog.paper_t0(kernel="numpy")  # numba would compile again in every worker process
+    plan = paper_t0(kernel="numpy")  # numba would compile again in every worker process
     plan.evaluate(np.zeros((1, plan.dim)))
     for name in metaopt.available():
         opt = metaopt.make(name)

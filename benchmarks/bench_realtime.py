@@ -12,24 +12,22 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
-from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+from _pages import provenance, write_blocks
+from metaopt.problems.uav import Scenario, UavOnlinePathProblem, paper_t0
 
 import metaopt
-from metaopt import catalog
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "performance.md"
-BEGIN, END = "<!-- BEGIN GENERATED: bench_realtime -->", "<!-- END GENERATED: bench_realtime -->"
+BLOCK = "bench_realtime"  # the same block in docs/performance.md and README.md
 
 
 KERNEL_CASES = [("equal_step", "static"), ("equal_step", "predicted"), ("equal_step", "robust"),
@@ -37,12 +35,10 @@ KERNEL_CASES = [("equal_step", "static"), ("equal_step", "predicted"), ("equal_s
 
 
 def preset(name: str) -> dict:
-    """The mission options of ``conf/problem/NAME.yaml`` (what ``problem=NAME`` flies)."""
-    from omegaconf import OmegaConf
+    """The mission options of ``problem=NAME`` (its registered defaults: what it flies)."""
+    from metaopt.registry import problem_defaults
 
-    cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "problem" / f"{name}.yaml"))
-    assert isinstance(cfg, dict)
-    return {k: v for k, v in cfg.items() if k not in ("defaults", "name")}
+    return problem_defaults(name)
 
 
 def plan_at_t0(encoding: str, model: str, kernel: str):
@@ -60,7 +56,7 @@ def throughput(batch: int, repeats: int, encoding: str = "equal_step",
     returns the medians of numpy's and numba's rates and the median of the per-repeat ratios.
     """
     if (encoding, model) == ("equal_step", "static"):
-        problems = {k: catalog.paper_t0(kernel=k) for k in ("numpy", "numba")}
+        problems = {k: paper_t0(kernel=k) for k in ("numpy", "numba")}
     else:
         problems = {k: plan_at_t0(encoding, model, k) for k in ("numpy", "numba")}
     p = problems["numpy"]
@@ -115,8 +111,8 @@ def compile_time(cold: bool) -> float:
 
     ``cold`` points numba at an empty cache directory, so the kernel is compiled from scratch.
     """
-    code = ("import time; t=time.perf_counter(); from metaopt import catalog; import numpy as np; "
-            "p=catalog.paper_t0(kernel='numba'); p.evaluate(np.zeros((1,p.dim))); "
+    code = ("import time; t=time.perf_counter(); from metaopt.problems.uav import paper_t0; "
+            "import numpy as np; p=paper_t0(kernel='numba'); p.evaluate(np.zeros((1,p.dim))); "
             "print(time.perf_counter()-t)")
     env = dict(os.environ)
     with tempfile.TemporaryDirectory() as d:
@@ -139,10 +135,7 @@ def main() -> None:
         print(s, flush=True)
         lines.append(s)
 
-    emit(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-         f"{platform.platform()}, Python {platform.python_version()}, numpy {np.__version__}; "
-         f"run on {date.today().isoformat()}, `python benchmarks/bench_realtime.py --repeats "
-         f"{args.repeats}`.")
+    emit(provenance(f"python benchmarks/bench_realtime.py --repeats {args.repeats}"))
     emit()
     emit("### Objective throughput (the paper's plan at t = 0, D = 9, 3 threats, one thread)")
     emit()
@@ -202,12 +195,8 @@ def main() -> None:
              f"{r['terminal_time_s']:.1f} | {r['plan_median_s']:.3f} |")
 
     if args.write_docs:
-        for path in (DOC, ROOT / "README.md"):
-            text = path.read_text()
-            head, rest = text.split(BEGIN, 1)
-            tail = rest.split(END, 1)[1]
-            path.write_text(head + BEGIN + "\n" + "\n".join(lines) + "\n" + END + tail)
-            print(f"wrote {path.relative_to(ROOT)}")
+        block = "\n".join(lines) + "\n"
+        write_blocks({DOC: {BLOCK: block}, ROOT / "README.md": {BLOCK: block}})
 
 
 if __name__ == "__main__":
