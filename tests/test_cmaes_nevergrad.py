@@ -92,16 +92,110 @@ def test_one_iteration_per_batch_and_callbacks(key):
     assert res.stop_reason == "callback" and res.iterations == 2
 
 
-def test_cmaes_own_end_is_pycmas():
-    opt = metaopt.make("cmaes", population_size=6, max_iterations=5)
+def test_cmaes_own_end_is_pycmas_without_restarts():
+    opt = metaopt.make("cmaes", population_size=6, max_iterations=5, restarts=0)
     res = opt.minimize(Proxy(Trap()), None, 0)
     assert res.stop_reason == "completed" and res.iterations == 5 and res.evaluations == 30
-    assert "maxiter" in opt.last_stop
+    assert "maxiter" in opt.last_stop and res.extra["restarts"] == 0
     # on the sphere pycma's own criterion (the step size below tolx) ends the run before the budget
-    opt = metaopt.make("cmaes")
+    opt = metaopt.make("cmaes", restarts=0)
     res = opt.minimize(BenchmarkFunction("sphere", 4), Budget(max_evaluations=50_000), 0)
     assert res.stop_reason == "completed" and res.evaluations < 50_000 and "tolx" in opt.last_stop
     assert res.extra["sigma"] < 1e-8 and res.extra["pycma_iterations"] == res.iterations
+
+
+class Flat:
+    """The same value everywhere (NaN, or a constant): every generation is flat."""
+
+    dim = 3
+    lower = np.full(3, -2.0)
+    upper = np.full(3, 2.0)
+
+    def __init__(self, value):
+        self.value = value
+
+    def evaluate(self, X):
+        return np.full(len(X), self.value)
+
+
+BUDGET_PROBLEMS = {
+    "nan": lambda: Flat(np.nan), "constant": lambda: Flat(3.0),
+    "sphere": lambda: BenchmarkFunction("sphere", 4, shifted=True, instance_seed=3),
+    "rastrigin": lambda: BenchmarkFunction("rastrigin", 2, shifted=True, instance_seed=1),
+}
+
+
+@pytest.mark.parametrize("problem", BUDGET_PROBLEMS)
+@pytest.mark.parametrize("budget", [1, 999, 3001])
+@pytest.mark.parametrize("key", ["cmaes", "nevergrad-DE", "nevergrad-OnePlusOne", "nevergrad-NGOpt"])
+def test_every_budget_is_spent_exactly(key, budget, problem):
+    """pycma's criteria end a run on the sphere within about 1 000 evaluations and on a flat or NaN
+    objective after two generations: the IPOP restarts go on until the budget is spent."""
+    if key == "nevergrad-NGOpt" and (budget == 3001 or problem in ("constant", "rastrigin")):
+        pytest.skip("NGOpt costs 10-50 ms per evaluation; 1 and 999 on nan and sphere cover its path")
+    proxy = Proxy(BUDGET_PROBLEMS[problem]())
+    opt = _make(key)
+    res = opt.minimize(proxy, Budget(max_evaluations=budget), 0)
+    assert proxy.rows == res.evaluations == budget and res.stop_reason == "max_evaluations"
+    if key == "cmaes" and budget == 3001:
+        assert res.extra["restarts"] >= 1 and len(opt.restart_stops) == res.extra["restarts"]
+
+
+def test_cmaes_restarts_double_the_population_and_are_reproducible():
+    fn = BenchmarkFunction("sphere", 3, shifted=True, instance_seed=2)
+    proxies = [Proxy(fn) for _ in range(2)]
+    runs = [metaopt.make("cmaes").minimize(p, Budget(max_evaluations=6000), 11) for p in proxies]
+    sizes = [len(b) for b in proxies[0].batches]
+    lam = 4 + int(3 * np.log(3))
+    assert sizes[0] == lam and {lam, 2 * lam, 4 * lam} <= set(sizes)  # at least two restarts
+    assert runs[0].extra["restarts"] >= 2 and runs[0].extra["popsize"] == lam * 2 ** runs[0].extra["restarts"]
+    assert all(np.array_equal(a, b) for a, b in zip(proxies[0].batches, proxies[1].batches, strict=True))
+    # each restart starts from a new uniform point: the first points of two runs differ
+    starts = np.cumsum([0] + sizes)[:-1]
+    firsts = [i for i, n in enumerate(sizes) if i == 0 or n != sizes[i - 1]]
+    means = [proxies[0].batches[i].mean(axis=0) for i in firsts[:3]]
+    assert len(starts) and not np.allclose(means[0], means[1])
+
+
+def test_cmaes_restarts_cap_and_iterations_across_restarts():
+    opt = metaopt.make("cmaes", population_size=6, max_iterations=3, restarts=2)
+    proxy = Proxy(Trap())
+    res = opt.minimize(proxy, None, 0)
+    assert res.stop_reason == "completed" and res.extra["restarts"] == 2
+    assert [len(b) for b in proxy.batches] == [6] * 3 + [12] * 3 + [24] * 3
+    assert res.iterations == 9 == len(opt.restart_stops) * 3  # an iteration: a generation of any run
+    res = metaopt.make("cmaes", population_size=6, max_iterations=3).minimize(Proxy(Trap()), Budget(max_iterations=7), 0)
+    assert res.stop_reason == "max_iterations" and res.evaluations == 6 * 3 + 12 * 3 + 24
+
+
+def test_cmaes_unlimited_restarts_need_a_limit():
+    with pytest.raises(ConfigError, match="restarts=null") as e:
+        metaopt.make("cmaes").minimize(Trap(), None, 0)
+    assert "\n" not in str(e.value)
+
+
+class Ellipsoid7:
+    """A 7-D ellipsoid (condition 1e6) shifted so that three coordinates of its optimum lie outside the
+    box [-5, 5]: the search presses against the bounds."""
+
+    dim = 7
+    lower = np.full(7, -5.0)
+    upper = np.full(7, 5.0)
+    shift = np.array([-7.0, 0.5, 6.0, 1.0, -5.0, 5.0, 2.0])
+
+    def evaluate(self, X):
+        return np.sum(10.0 ** (np.arange(7)) * (X - self.shift) ** 2, axis=1)
+
+
+@pytest.mark.parametrize("params", [{}, {"population_size": 4}, {"x0": "center"}])
+def test_cmaes_no_pycma_warning_on_a_shifted_ellipsoid_in_a_box(params):
+    import cma
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # this test's own filter: any warning fails, the InjectionWarning too
+        res = metaopt.make("cmaes", **params).minimize(Ellipsoid7(), Budget(max_evaluations=6000), 1)
+    assert res.evaluations == 6000 and res.extra["restarts"] >= 1
+    assert issubclass(cma.evolution_strategy.InjectionWarning, UserWarning)
 
 
 # --- the box -------------------------------------------------------------------------------------------
@@ -121,12 +215,39 @@ def test_bounds_never_left(key, params):
     assert res.objective < Downhill().evaluate(((Downhill.lower + Downhill.upper) / 2)[None])[0]
 
 
+class PartlyFixed:
+    """A 4-D shifted sphere whose coordinates 1 and 3 are fixed by the box (lower == upper)."""
+
+    dim = 4
+    lower = np.array([-3.0, 0.25, -2.0, -1.0])
+    upper = np.array([3.0, 0.25, 2.0, -1.0])
+    centre = np.array([1.0, 0.0, -0.5, 0.0])
+
+    def evaluate(self, X):
+        return np.sum((X - self.centre) ** 2, axis=1)
+
+
+@pytest.mark.parametrize("key", ["cmaes", "nevergrad-DE", "nevergrad-CMA"])
+def test_fixed_coordinates_stay_fixed(key):
+    proxy = Proxy(PartlyFixed())
+    opt = _make(key, population_size=None) if key == "cmaes" else _make(key)
+    opt.check_problem(PartlyFixed())  # no longer refused
+    res = opt.minimize(proxy, Budget(max_evaluations=999), 0)
+    X = np.vstack(proxy.batches)
+    assert res.evaluations == proxy.rows == 999
+    assert np.all(X[:, 1] == 0.25) and np.all(X[:, 3] == -1.0)
+    assert np.ptp(X[:, 0]) > 0 and np.ptp(X[:, 2]) > 0
+    assert res.objective == pytest.approx(0.25 ** 2 + 1.0, abs=1e-4)
+    if key == "cmaes":  # pycma's default population of the two free coordinates, 4 + floor(3 ln 2)
+        assert len(proxy.batches[0]) == 6
+
+
 @pytest.mark.parametrize("name", ["cmaes", "nevergrad"])
-def test_degenerate_box_is_a_config_error(name):
-    flat = SimpleNamespace(dim=2, lower=np.array([0.0, 1.0]), upper=np.array([1.0, 1.0]),
-                           evaluate=lambda X: X.sum(axis=1))
-    with pytest.raises(ConfigError, match="positive width"):
-        metaopt.make(name).check_problem(flat)
+def test_a_box_of_one_point_is_evaluated_once(name):
+    point = SimpleNamespace(dim=2, lower=np.array([1.0, 2.0]), upper=np.array([1.0, 2.0]),
+                            evaluate=lambda X: X.sum(axis=1))
+    res = metaopt.make(name).minimize(point, Budget(max_evaluations=50), 0)
+    assert res.evaluations == 1 and res.objective == 3.0 and res.stop_reason == "completed"
 
 
 # --- seeds and numpy's global generator ----------------------------------------------------------------
@@ -269,7 +390,7 @@ CONSTRAINED = [("cmaes", "feasibility", Trap, -1.0), ("cmaes", "feasibility", Ha
 def test_constrained_optimum_is_found_feasible(key, rule, problem, optimum):
     """Both problems' unconstrained optimum is infeasible (Trap's objective rewards leaving its small
     feasible ball): only the rule keeps the result feasible. Left out: Trap under death (a whole generation
-    of infeasible points is a flat fitness, which ends pycma's run, as it should), and NGOpt under death
+    of infeasible points is a flat fitness, which ends each of pycma's runs), and NGOpt under death
     (here NGOpt is MetaModel, which starts at the centre, and the flat 1e20 of every infeasible point
     gives it nothing to model: no feasible point within 400 evaluations)."""
     proxy = Proxy(problem(), rule)
@@ -341,6 +462,10 @@ def test_registered():
     ("nevergrad", {"default_evaluations": -5}, "default_evaluations=-5"),
     ("nevergrad", {"bounds_method": "constraint"}, "bounds_method='constraint'"),
     ("nevergrad", {"infeasible_offset": float("inf")}, "infeasible_offset=inf"),
+    ("nevergrad", {"infeasible_offset": -5}, "infeasible_offset=-5"),
+    ("nevergrad", {"infeasible_offset": 2e19}, "infeasible_offset=2e+19"),
+    ("cmaes", {"restarts": -1}, "restarts=-1"),
+    ("cmaes", {"incpopsize": 0}, "incpopsize=0"),
     ("nevergrad", {"method": "Cobyla", "num_workers": 3}, "num_workers=3"),
 ])
 def test_bad_values(name, params, needle):

@@ -9,4 +9,4 @@ method: NGOpt                # NGOpt | CMA | DE | TwoPointsDE | OnePlusOne | PSO
 num_workers: 10              # candidates asked, then evaluated as one batch, per iteration (1: see docs)
 default_evaluations: 10000   # nevergrad's budget when budget.max_evaluations is null
 bounds_method: bouncing      # bouncing | clipping | arctan | tanh (ng.p.Array.set_bounds)
-infeasible_offset: null      # B in loss = B + violation (infeasible); null: from the first objectives, saturating
+infeasible_offset: null      # B in [0, 1e19] in loss = B + violation (infeasible); null: from the first objectives, saturating

@@ -5,9 +5,28 @@ the covariance and decides when it has converged. This module connects it to the
 
 One generation: ``es.ask()`` gives ``popsize`` points (already inside the box, see below), they are
 evaluated as one batch, ``es.tell(points, fitness)`` updates the distribution, then
-``ev.end_iteration()``. The run ends at the budget (the Evaluator truncates the last generation and stops;
-that generation is never told), at ``max_iterations`` generations (pycma's ``maxiter``), or when pycma's
-own termination criteria fire (``stop_reason='completed'``; :attr:`CMAES.last_stop` says which).
+``ev.end_iteration()``.
+
+**Restarts (IPOP).** When pycma's own termination criteria end a run (``tolx``, ``tolflatfitness``, ...,
+or ``maxiter`` = ``max_iterations`` generations), a new run starts from a new initial mean (``x0``: a new
+uniform point of the box, or the centre again) with the same ``sigma0`` and ``incpopsize`` times the
+population of the run before: the rule of pycma's ``cma.fmin(..., restarts=k, incpopsize=2)`` (IPOP-CMA-ES,
+Auger and Hansen 2005), written here because ``cma.fmin`` owns the loop and could not evaluate through the
+Evaluator in batches. So the run spends exactly ``max_evaluations`` (the Evaluator truncates the last
+generation; that generation is never told), also on a flat or everywhere-NaN objective, where every run
+ends after its first flat generations and the population doubles. ``restarts`` caps the number of
+restarts (0: one run of pycma, which then ends the search with ``stop_reason='completed'``); ``null``
+restarts until the Budget ends the run, so it needs a Budget limit or a callback. An iteration is one
+generation of whichever run is current: ``Budget.max_iterations`` counts generations over all restarts,
+while ``max_iterations`` (pycma's ``maxiter``) limits each run. ``result.extra`` holds ``restarts`` (how many
+were started), ``popsize`` (of the last run), ``sigma`` and ``pycma_iterations`` of the last run;
+:attr:`CMAES.restart_stops` lists the criteria that ended each run. All random numbers, of every run,
+come from the run's Generator.
+
+**Fixed coordinates.** A coordinate with ``lower == upper`` is fixed at that value: pycma searches the
+other coordinates (its dimension is theirs, and so is its default population), and every point is
+completed with the fixed values before the Evaluator sees it. A box with no free coordinate is one point,
+evaluated once (``completed``).
 
 **Constraints.** pycma's update uses only the order of the fitness values of a generation (weighted
 recombination, CSA and the covariance updates rank the points), so pycma is told, for each point, its
@@ -78,6 +97,11 @@ def generation_ranks(ranking: Ranking, objective: NDArray[np.float64],
     return ranks
 
 
+def free_coordinates(ev: Evaluator) -> NDArray[np.bool_]:
+    """``(dim,)`` mask of the coordinates the box leaves free (``upper > lower``); the others are fixed."""
+    return ev.upper > ev.lower
+
+
 @register("cmaes")
 @dataclass(kw_only=True)
 class CMAES(Optimizer):
@@ -89,9 +113,12 @@ class CMAES(Optimizer):
     sigma0 : the initial step size as a fraction of the box width in each coordinate (pycma's advice:
         about a quarter of the domain).
     x0 : the initial mean: ``uniform`` (a random point of the box) or ``center``.
-    max_iterations : generations (pycma's ``maxiter``); ``None`` for pycma's default
+    max_iterations : generations of each run (pycma's ``maxiter``); ``None`` for pycma's default
         100 + 150 (D + 3)^2 / sqrt(popsize).
     active : pycma's active covariance update (``CMA_active``, on by default in pycma).
+    restarts : at most this many restarts (IPOP, see the module docstring); ``None`` restarts until the
+        budget is spent.
+    incpopsize : the population's factor at each restart (pycma's ``incpopsize``; 1 keeps it).
     constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5), applied as ranks.
     """
 
@@ -100,6 +127,8 @@ class CMAES(Optimizer):
     x0: str = "uniform"
     max_iterations: int | None = None
     active: bool = True
+    restarts: int | None = None
+    incpopsize: int = 2
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -111,27 +140,30 @@ class CMAES(Optimizer):
         check(self.max_iterations is None or (is_int(self.max_iterations) and self.max_iterations >= 1),
               "max_iterations", self.max_iterations, "must be an integer >= 1 or null")
         check(isinstance(self.active, (bool, np.bool_)), "active", self.active, "must be true or false")
+        check(self.restarts is None or (is_int(self.restarts) and self.restarts >= 0), "restarts",
+              self.restarts, "must be an integer >= 0 or null (restart until the budget is spent)")
+        check(is_int(self.incpopsize) and self.incpopsize >= 1, "incpopsize", self.incpopsize,
+              "must be an integer >= 1 (the population's factor at each restart; 1 keeps it)")
         import cma  # noqa: F401  (here, not at the top: it takes about a second, and not inside a timed run)
 
         self._last_stop: dict[str, Any] = {}
+        self._stops: list[dict[str, Any]] = []
         self._last_extra: dict[str, float] = {}
 
-    def check_problem(self, problem: Any) -> None:
-        super().check_problem(problem)  # the Problem protocol's dim and box first
-        width = np.asarray(problem.upper, dtype=float) - np.asarray(problem.lower, dtype=float)
-        if np.any(width <= 0):
-            raise ConfigError("cmaes needs a box of positive width in every coordinate")
-
-    def pycma_options(self, ev: Evaluator, rng: np.random.Generator) -> dict[str, Any]:
-        """The options this run gives ``cma.CMAEvolutionStrategy`` (the random stream is ``rng``)."""
+    def pycma_options(self, ev: Evaluator, rng: np.random.Generator,
+                      popsize: int | None = None) -> dict[str, Any]:
+        """The options one run gives ``cma.CMAEvolutionStrategy`` (the random stream is ``rng``), in the
+        free coordinates of the box; ``popsize`` overrides ``population_size`` (the restarts' rule)."""
 
         def randn(*shape: int) -> NDArray[np.float64]:  # pycma calls randn(lam, N) and randn(N)
             return rng.standard_normal(shape)
 
+        free = free_coordinates(ev)
+        lower, upper = ev.lower[free], ev.upper[free]
         opts: dict[str, Any] = {
-            "bounds": [ev.lower.tolist(), ev.upper.tolist()],
+            "bounds": [lower.tolist(), upper.tolist()],
             "BoundaryHandler": "BoundTransform",
-            "CMA_stds": (ev.upper - ev.lower).tolist(),
+            "CMA_stds": (upper - lower).tolist(),
             "CMA_active": bool(self.active),
             "randn": randn,
             "seed": math.nan,
@@ -141,37 +173,68 @@ class CMAES(Optimizer):
             "signals_filename": "",
             **_OFF_ON_RANKS,
         }
-        if self.population_size is not None:
-            opts["popsize"] = int(self.population_size)
+        popsize = self.population_size if popsize is None else popsize
+        if popsize is not None:
+            opts["popsize"] = int(popsize)
         if self.max_iterations is not None:
             opts["maxiter"] = int(self.max_iterations)
         return opts
 
     def initial_mean(self, ev: Evaluator, rng: np.random.Generator) -> NDArray[np.float64]:
+        """A run's initial mean in the free coordinates (``x0``: uniform in the box, or its centre)."""
+        free = free_coordinates(ev)
         if self.x0 == "center":
-            return (ev.lower + ev.upper) / 2.0
-        return ev.uniform(rng, 1)[0]
+            return ((ev.lower + ev.upper) / 2.0)[free]
+        return ev.uniform(rng, 1)[0][free]
 
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         import cma
 
-        self._last_stop, self._last_extra = {}, {}
-        x0 = self.initial_mean(ev, rng)
-        es = cma.CMAEvolutionStrategy(x0, float(self.sigma0), self.pycma_options(ev, rng))
+        self._last_stop, self._stops, self._last_extra = {}, [], {}
+        free = free_coordinates(ev)
+        if not free.any():  # the box is one point
+            ev(ev.lower[None, :].copy())
+            ev.end_iteration()
+            return
+        b = ev.budget
+        if self.restarts is None and ev.callback is None and (
+                b.max_evaluations is None and b.max_iterations is None and b.max_seconds is None):
+            raise ConfigError("cmaes with restarts=null restarts until the budget is spent: give the run a "
+                              "budget (max_evaluations, max_iterations or max_seconds) or set restarts")
+        full = ev.lower.copy()  # fixed coordinates keep lower == upper; free ones are overwritten
+        popsize: int | None = None
+        runs = 0
+        es = None
         try:
-            while not es.stop():
-                asked = es.ask()
-                f, v = ev(ev.clip(np.array(asked, dtype=float)))
-                es.tell(asked, generation_ranks(ev.ranking, f, v).tolist())
-                ev.end_iteration()
-            self._last_stop = dict(es.stop())
+            while self.restarts is None or runs <= self.restarts:
+                x0 = self.initial_mean(ev, rng)
+                es = cma.CMAEvolutionStrategy(x0, float(self.sigma0), self.pycma_options(ev, rng, popsize))
+                runs += 1
+                while not es.stop():
+                    asked = es.ask()
+                    X = np.tile(full, (len(asked), 1))
+                    X[:, free] = asked
+                    f, v = ev(ev.clip(X))
+                    es.tell(asked, generation_ranks(ev.ranking, f, v).tolist())
+                    ev.end_iteration()
+                self._last_stop = dict(es.stop())
+                self._stops.append(self._last_stop)
+                popsize = int(es.popsize) * int(self.incpopsize)
         finally:
-            self._last_extra = {"sigma": float(es.sigma), "pycma_iterations": float(es.countiter)}
+            if es is not None:
+                self._last_extra = {"sigma": float(es.sigma), "pycma_iterations": float(es.countiter),
+                                    "restarts": float(runs - 1), "popsize": float(es.popsize)}
 
     @property
     def last_stop(self) -> dict[str, Any]:
-        """pycma's termination criteria that ended the last run (empty if the budget ended it)."""
+        """pycma's termination criteria that ended the last finished run (empty if the budget ended the
+        first run)."""
         return self._last_stop
+
+    @property
+    def restart_stops(self) -> list[dict[str, Any]]:
+        """pycma's termination criteria of each finished run of the last search, in order."""
+        return list(self._stops)
 
     def _extra(self) -> dict[str, float]:
         return dict(self._last_extra)

@@ -10,7 +10,11 @@ candidates are asked, evaluated as one Evaluator call and told, then ``ev.end_it
 algorithm from it, and one-shot ones lay out their points by it): the run's ``max_evaluations`` when the
 :class:`~metaopt.core.Budget` has one, otherwise ``default_evaluations`` (10 000; the run then ends there,
 or earlier at the Budget's time or iteration limit). No more candidates are asked than that budget, the
-last batch is as large as the evaluations left, and the Evaluator counts every one.
+last batch is as large as the evaluations left, and the Evaluator counts every one. A method that stops
+asking before its budget is spent (``NevergradEarlyStopping``, or one that has laid out all its points)
+is restarted: a new optimizer of the same method, told the evaluations left, from a new random state of
+the run's Generator; ``result.extra['restarts']`` counts them. So the run spends exactly
+``max_evaluations``, like every optimizer.
 
 **Constraints.** nevergrad takes one scalar loss per candidate and keeps it in archives across batches,
 so the loss must order candidates as the shared :class:`~metaopt.constraints.Ranking` does, globally and
@@ -25,7 +29,10 @@ once and for all (a loss cannot be revised later):
 
   - ``infeasible_offset`` given (the right choice when a bound on the objective is known): ``B`` is it and
     feasible losses are the objectives, unchanged; a feasible objective above ``B`` would be ranked below
-    some infeasible points;
+    some infeasible points. ``B`` must lie in [0, 1e19]: metaopt's constrained problems (the UAV plans)
+    have objectives >= 0, so a negative ``B`` would rank every feasible point after the infeasible ones
+    (Deb's order reversed); and ``B + violation`` must stay below the 1e20 given to non-finite
+    objectives, which rank after everything. For a problem with negative objectives, use ``null``;
   - ``infeasible_offset: null`` (default): at the first batch holding an infeasible point, with lo and hi
     the least and largest objectives evaluated so far (feasible or not), a threshold ``T = hi + s`` and a
     scale ``s = max(hi - lo, |hi|)`` are fixed. Feasible losses are the objectives up to ``T`` and
@@ -45,7 +52,10 @@ once and for all (a loss cannot be revised later):
   compare across batches as if they were objective values. Whatever nevergrad is told, the result is
   the Evaluator's best point under the shared rule, not nevergrad's recommendation.
 
-**Box.** ``Array(init=centre of the box).set_bounds(lower, upper, method=bounds_method)``: ``bouncing``
+**Box.** ``Array(init=centre of the box).set_bounds(lower, upper, method=bounds_method)`` over the free
+coordinates (``lower < upper``); a coordinate with ``lower == upper`` is fixed at that value, and every
+candidate is completed with the fixed values before the Evaluator sees it (a box of one point is
+evaluated once). ``bouncing``
 (nevergrad's default) and ``clipping`` fold or clip every candidate into the box, ``arctan`` and ``tanh``
 map an unbounded space onto it; candidates are clipped again only against rounding. Bounded sampling
 (``full_range_sampling``, on when both bounds are given) makes initial populations uniform in the box.
@@ -88,6 +98,7 @@ from metaopt.registry import register
 
 BOUNDS_METHODS = ("bouncing", "clipping", "arctan", "tanh")
 DEATH_LOSS = 1e20  # below nevergrad's clipping level 5e20 (see the module docstring)
+MAX_OFFSET = 1e19  # B + violation stays below DEATH_LOSS for violations up to 9e19
 THREAD_JOIN_S = 10.0  # how long the end of a run waits for each of nevergrad's background threads
 LIST_METHODS = 'python -c "import nevergrad as ng; print(sorted(ng.optimizers.registry))"'
 
@@ -214,8 +225,9 @@ class Nevergrad(Optimizer):
         check(self.bounds_method in BOUNDS_METHODS, "bounds_method", self.bounds_method,
               f"allowed values are {', '.join(BOUNDS_METHODS)}")
         check(self.infeasible_offset is None or (is_real(self.infeasible_offset)
-                                                 and math.isfinite(self.infeasible_offset)),
-              "infeasible_offset", self.infeasible_offset, "must be a finite number or null")
+                                                 and 0 <= self.infeasible_offset <= MAX_OFFSET),
+              "infeasible_offset", self.infeasible_offset,
+              f"must be a number in [0, {MAX_OFFSET:g}] (above every feasible objective) or null")
         registry = nevergrad_registry()
         if self.method not in registry:
             close = difflib.get_close_matches(self.method, list(registry), n=3)
@@ -226,12 +238,6 @@ class Nevergrad(Optimizer):
             raise ConfigError(f"num_workers={self.num_workers}: nevergrad's {self.method} evaluates one "
                               "candidate at a time; use num_workers=1")
         self._last_extra: dict[str, float] = {}
-
-    def check_problem(self, problem: Any) -> None:
-        super().check_problem(problem)  # the Problem protocol's dim and box first
-        width = np.asarray(problem.upper, dtype=float) - np.asarray(problem.lower, dtype=float)
-        if np.any(width <= 0):
-            raise ConfigError("nevergrad needs a box of positive width in every coordinate")
 
     def nevergrad_budget(self, ev: Evaluator) -> int:
         """The budget nevergrad is told: the evaluations left, or ``default_evaluations``."""
@@ -244,22 +250,30 @@ class Nevergrad(Optimizer):
         registry = nevergrad_registry()
         import nevergrad as ng
 
-        param = ng.p.Array(init=(ev.lower + ev.upper) / 2.0).set_bounds(
-            ev.lower, ev.upper, method=self.bounds_method)
+        free = ev.upper > ev.lower
+        lower, upper = ev.lower[free], ev.upper[free]
+        param = ng.p.Array(init=(lower + upper) / 2.0).set_bounds(lower, upper, method=self.bounds_method)
         param.random_state = np.random.RandomState(_mt19937(rng))
         return registry[self.method](parametrization=param, budget=self.nevergrad_budget(ev),
-                                                   num_workers=int(self.num_workers))
+                                     num_workers=int(self.num_workers))
 
     def _search(self, ev: Evaluator, rng: np.random.Generator) -> None:
         from nevergrad.common.errors import NevergradEarlyStopping
 
         encode = _LossEncoding(ev.ranking.rule, self.infeasible_offset)
         self._last_extra = {}
+        free = ev.upper > ev.lower
+        if not free.any():  # the box is one point
+            ev(ev.lower[None, :].copy())
+            ev.end_iteration()
+            return
+        full = ev.lower.copy()  # fixed coordinates keep lower == upper; free ones are overwritten
         budget = self.nevergrad_budget(ev)
-        asked = 0
+        asked, restarts = 0, 0
         try:
             with _PrivateGlobalRandom(rng):
                 opt = self.build(ev, rng)
+                told_since_start = 0
                 while asked < budget:
                     batch = []
                     try:
@@ -268,15 +282,21 @@ class Nevergrad(Optimizer):
                     except NevergradEarlyStopping:
                         pass
                     if not batch:
-                        return  # the method says it has finished
+                        if told_since_start == 0:
+                            return  # a fresh optimizer that asks nothing: the method cannot go on
+                        opt, told_since_start = self.build(ev, rng), 0  # told the evaluations left
+                        restarts += 1
+                        continue
                     asked += len(batch)
-                    X = ev.clip(np.array([c.value for c in batch], dtype=float))
-                    f, v = ev(X)
+                    X = np.tile(full, (len(batch), 1))
+                    X[:, free] = [c.value for c in batch]
+                    f, v = ev(ev.clip(X))
                     for cand, loss in zip(batch, encode(f, v), strict=True):
                         opt.tell(cand, float(loss))
+                    told_since_start += len(batch)
                     ev.end_iteration()
         finally:
-            self._last_extra = {"nevergrad_budget": float(budget),
+            self._last_extra = {"nevergrad_budget": float(budget), "restarts": float(restarts),
                                 "feasible_above_offset": float(encode.above)}
             if encode.offset is not None:
                 self._last_extra["infeasible_offset"] = encode.offset
