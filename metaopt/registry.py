@@ -117,6 +117,7 @@ def _check_new(registry: dict[str, type], what: str, name: str, cls: type) -> No
 
 
 def _load_builtin_problems() -> None:
+    import metaopt.bbob  # noqa: F401  (COCO's bbob functions; cocoex is imported only when one is built)
     import metaopt.catalog  # noqa: F401  (registers the benchmark functions and the UAV problems)
 
 
