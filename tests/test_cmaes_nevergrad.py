@@ -141,6 +141,40 @@ def test_every_budget_is_spent_exactly(key, budget, problem):
         assert res.extra["restarts"] >= 1 and len(opt.restart_stops) == res.extra["restarts"]
 
 
+def test_nevergrad_restarts_a_method_that_stops_early(monkeypatch):
+    """A method that stops asking (NevergradEarlyStopping) after 40 candidates is built again, told the
+    evaluations left, until the budget is spent; one that asks nothing at all ends the run."""
+    from nevergrad.common.errors import NevergradEarlyStopping
+
+    from metaopt.optimizers.nevergrad_opt import Nevergrad
+
+    told = []
+    real_build = Nevergrad.build
+
+    class StopsAt:
+        def __init__(self, inner, n):
+            self.inner, self.left = inner, n
+            told.append(inner.budget)
+
+        def ask(self):
+            if self.left == 0:
+                raise NevergradEarlyStopping("done")
+            self.left -= 1
+            return self.inner.ask()
+
+        def tell(self, cand, loss):
+            self.inner.tell(cand, loss)
+
+    monkeypatch.setattr(Nevergrad, "build", lambda self, ev, rng: StopsAt(real_build(self, ev, rng), 40))
+    proxy = Proxy(BenchmarkFunction("sphere", 3))
+    res = metaopt.make("nevergrad", method="DE", num_workers=6).minimize(proxy, Budget(max_evaluations=101), 0)
+    assert res.evaluations == proxy.rows == 101 and res.stop_reason == "max_evaluations"
+    assert res.extra["restarts"] == 2 and told == [101, 61, 21]
+    monkeypatch.setattr(Nevergrad, "build", lambda self, ev, rng: StopsAt(real_build(self, ev, rng), 0))
+    res = metaopt.make("nevergrad", method="DE").minimize(BenchmarkFunction("sphere", 3), Budget(max_evaluations=50), 0)
+    assert res.evaluations == 0 and res.stop_reason == "completed"
+
+
 def test_cmaes_restarts_double_the_population_and_are_reproducible():
     fn = BenchmarkFunction("sphere", 3, shifted=True, instance_seed=2)
     proxies = [Proxy(fn) for _ in range(2)]
