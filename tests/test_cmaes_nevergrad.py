@@ -202,10 +202,14 @@ def test_cmaes_restarts_cap_and_iterations_across_restarts():
     assert res.stop_reason == "max_iterations" and res.evaluations == 6 * 3 + 12 * 3 + 24
 
 
-def test_cmaes_unlimited_restarts_need_a_limit():
-    with pytest.raises(ConfigError, match="restarts=null") as e:
-        metaopt.make("cmaes").minimize(Trap(), None, 0)
-    assert "\n" not in str(e.value)
+def test_cmaes_without_any_budget_limit_is_one_run():
+    """restarts=null restarts until the budget is spent; with no limit at all that would never end, so
+    it is one run of pycma, which ends on its own criteria (a callback alone is no limit)."""
+    opt = metaopt.make("cmaes")
+    res = opt.minimize(BenchmarkFunction("sphere", 2), None, 0)
+    assert res.stop_reason == "completed" and res.extra["restarts"] == 0 and len(opt.restart_stops) == 1
+    res = opt.minimize(BenchmarkFunction("sphere", 2), None, 0, callback=lambda p: p.iteration == 10**6)
+    assert res.stop_reason == "completed" and res.extra["restarts"] == 0
 
 
 class Ellipsoid7:

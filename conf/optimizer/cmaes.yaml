@@ -10,5 +10,5 @@ sigma0: 0.25                 # initial step size, a fraction of the box width pe
 x0: uniform                  # initial mean: uniform (random point of the box) | center
 max_iterations: null         # generations of each run (pycma's maxiter); null: pycma's 100 + 150 (D+3)^2 / sqrt(lambda)
 active: true                 # pycma's active covariance update (CMA_active)
-restarts: null               # at most this many IPOP restarts; null: until the budget is spent
+restarts: null               # at most this many IPOP restarts; null: until the budget is spent (none without a budget)
 incpopsize: 2                # the population's factor at each restart (pycma's incpopsize)

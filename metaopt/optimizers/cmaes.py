@@ -16,10 +16,11 @@ Evaluator in batches. So the run spends exactly ``max_evaluations`` (the Evaluat
 generation; that generation is never told), also on a flat or everywhere-NaN objective, where every run
 ends after its first flat generations and the population doubles. ``restarts`` caps the number of
 restarts (0: one run of pycma, which then ends the search with ``stop_reason='completed'``); ``null``
-restarts until the Budget ends the run, so it needs a Budget limit or a callback. An iteration is one
-generation of whichever run is current: ``Budget.max_iterations`` counts generations over all restarts,
-while ``max_iterations`` (pycma's ``maxiter``) limits each run. ``result.extra`` holds ``restarts`` (how many
-were started), ``popsize`` (of the last run), ``sigma`` and ``pycma_iterations`` of the last run;
+restarts until the Budget ends the run (a run without any Budget limit is one run of pycma, as with 0).
+An iteration is one generation of whichever run is current: ``Budget.max_iterations`` counts generations
+over all restarts, while ``max_iterations`` (pycma's ``maxiter``) limits each run. ``result.extra`` holds
+``restarts`` (restarts begun: runs - 1), ``popsize`` (of the last run), ``sigma`` and ``pycma_iterations``
+of the last run;
 :attr:`CMAES.restart_stops` lists the criteria that ended each run. All random numbers, of every run,
 come from the run's Generator.
 
@@ -74,7 +75,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from metaopt.constraints import Ranking
-from metaopt.core import ConfigError, Evaluator, Optimizer, check, is_int, is_real
+from metaopt.core import Evaluator, Optimizer, check, is_int, is_real
 from metaopt.registry import register
 
 X0_RULES = ("uniform", "center")
@@ -117,7 +118,7 @@ class CMAES(Optimizer):
         100 + 150 (D + 3)^2 / sqrt(popsize).
     active : pycma's active covariance update (``CMA_active``, on by default in pycma).
     restarts : at most this many restarts (IPOP, see the module docstring); ``None`` restarts until the
-        budget is spent.
+        budget is spent (no restart when the run has no budget limit at all).
     incpopsize : the population's factor at each restart (pycma's ``incpopsize``; 1 keeps it).
     constraint_rule : ``feasibility`` (Deb) or ``death`` (docs/problem.md section 5), applied as ranks.
     """
@@ -197,16 +198,15 @@ class CMAES(Optimizer):
             ev.end_iteration()
             return
         b = ev.budget
-        if self.restarts is None and ev.callback is None and (
-                b.max_evaluations is None and b.max_iterations is None and b.max_seconds is None):
-            raise ConfigError("cmaes with restarts=null restarts until the budget is spent: give the run a "
-                              "budget (max_evaluations, max_iterations or max_seconds) or set restarts")
+        limited = b.max_evaluations is not None or b.max_iterations is not None or b.max_seconds is not None
+        # restarts=null means "until the budget is spent": with no budget at all, that is one run
+        restarts = 0 if self.restarts is None and not limited else self.restarts
         full = ev.lower.copy()  # fixed coordinates keep lower == upper; free ones are overwritten
         popsize: int | None = None
         runs = 0
         es = None
         try:
-            while self.restarts is None or runs <= self.restarts:
+            while restarts is None or runs <= restarts:
                 x0 = self.initial_mean(ev, rng)
                 es = cma.CMAEvolutionStrategy(x0, float(self.sigma0), self.pycma_options(ev, rng, popsize))
                 runs += 1
