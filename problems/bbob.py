@@ -11,8 +11,8 @@ batched ``evaluate``) and bbob's identity: ``function`` (1-24), ``instance`` and
   ``best_parameter()``. Both come from a separate bare copy, so reading them is not an evaluation of the
   problem and never reaches an observer.
 - **Evaluation**: cocoex's suite problems take one point per call (a 2-D array is refused), so
-  ``evaluate`` loops over the rows; a call costs about 2.5 us in C plus Python's loop (measured in
-  tests/test_bbob.py's neighbour, benchmarks/bench_coco.py), small next to any optimizer's own work.
+  ``evaluate`` loops over the rows; the cost per point, a few microseconds, is measured by
+  benchmarks/bench_coco.py (docs/baselines.md) and is small next to any optimizer's own work.
 - **Observer**: :meth:`observe` attaches a ``cocoex.Observer``, which then logs every evaluation in
   COCO's format for ``cocopp``; :meth:`free` must be called before the same observer watches another
   problem (COCO's rule: its C code crashes otherwise).
