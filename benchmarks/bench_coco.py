@@ -240,6 +240,9 @@ def main() -> int:
     figures = copy_figures(pp, g["dims"])
     table = fractions.rename(columns=lambda d: f"{d}-D").round(3).astype(object)
     table = table.where(fractions.notna().to_numpy(), "not run")
+    same = solved_fractions(runs[runs["instance"].isin(g["ngopt_instances"])])
+    like = same.rename(columns=lambda d: f"{d}-D").round(3).astype(object)
+    like = like.where(same.notna().to_numpy(), "not run")
     per_run = runs.groupby("optimizer")["seconds"].agg(["mean", "sum"])
     restarts = runs[runs["optimizer"] == "cmaes"].groupby("dim")["restarts"].mean()
     lines = [
@@ -272,6 +275,11 @@ def main() -> int:
         "instances only; `cma.fmin (reference)` is part 4, not observed by COCO and not in the figures):",
         "",
         table.to_markdown(),
+        "",
+        f"The same on instance(s) {', '.join(map(str, g['ngopt_instances']))} only, where NGOpt ran too "
+        "(like with like for NGOpt; fewer triples, so coarser):",
+        "",
+        like.to_markdown(),
         "",
         "cocopp's empirical cumulative distributions of run lengths over all 24 functions and all targets "
         "(the full pages: `DIR/ppdata/index.html`). The crosses mark the budget; to their right the "
