@@ -26,7 +26,7 @@ from metaopt.core import ConfigError, Optimizer
 from metaopt.task import StaticTask, Task
 
 #: Modules that register the built-in optimizers, problems and tasks, imported on first use.
-BUILTIN_PLUGINS = ("metaopt.optimizers", "metaopt.functions", "metaopt.uav")
+BUILTIN_PLUGINS = ("metaopt.optimizers", "metaopt.functions", "metaopt.bbob", "metaopt.uav")
 
 _OPTIMIZERS: dict[str, type[Optimizer]] = {}
 _PROBLEMS: dict[str, type] = {}
