@@ -51,10 +51,14 @@ def save(fig: Any, path: Path, dpi: int = 110) -> Path:
 
 def convergence_figure(curves: Mapping[str, Convergence], title: str = "",
                        colours_by_label: Mapping[str, Any] | None = None) -> Any:
-    """Best feasible objective and best violation against evaluations (log scale), one line per run.
+    """Best feasible objective and best violation against evaluations (log scale), one line per run; the
+    violation panel only where some record has a violation (an unconstrained problem has none).
 
     Returns the matplotlib figure."""
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    constrained = any(bool(np.any(c.best_violation > 0)) for c in curves.values())
+    fig, axes = plt.subplots(1, 2 if constrained else 1, figsize=(10 if constrained else 6, 3.8),
+                             squeeze=False)
+    ax1, ax2 = axes[0][0], (axes[0][1] if constrained else None)
     cols = colours_by_label or {}
     any_feasible = False
     for label, c in curves.items():
@@ -63,20 +67,22 @@ def convergence_figure(curves: Mapping[str, Convergence], title: str = "",
         if feas.any():
             ax1.step(c.evaluations[feas], c.best_objective[feas], where="post", label=label,
                      color=cols.get(label))
-        ax2.step(c.evaluations, np.maximum(c.best_violation, 1e-12), where="post", label=label,
-                 color=cols.get(label))
+        if ax2 is not None:
+            ax2.step(c.evaluations, np.maximum(c.best_violation, 1e-12), where="post", label=label,
+                     color=cols.get(label))
     ax1.set_ylabel("best objective (feasible)")
-    ax2.set_ylabel("best violation (1e-12 = feasible)")
-    ax2.set_yscale("log")
+    if ax2 is not None:
+        ax2.set_ylabel("best violation (1e-12 = feasible)")
+        ax2.set_yscale("log")
     if not any_feasible:
         ax1.text(0.5, 0.5, "no feasible point", transform=ax1.transAxes, ha="center")
     lo = min(float(c.evaluations[0]) for c in curves.values())
     hi = max(float(c.evaluations[-1]) for c in curves.values())
-    for ax in (ax1, ax2):
+    for ax in [a for a in (ax1, ax2) if a is not None]:
         log_x(ax, lo, hi)
         ax.set_xlabel("evaluations")
         ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title, fontsize=10)
-    legend_below(fig, ax2, ncol=min(3, len(curves)))
+    legend_below(fig, ax2 if ax2 is not None else ax1, ncol=min(3, len(curves)))  # ax2 has every run
     return fig

@@ -104,6 +104,13 @@ class Task:
     categories: ClassVar[dict[str, tuple[str, ...]]] = {}
     #: the task's own fields of result.json and their types (:data:`metaopt.run_files.RESULT_FIELDS`)
     result_fields: ClassVar[Mapping[str, tuple[str, bool]]] = {}
+    #: the metric the report aggregates across problems (each arm's per-problem median, ranked); empty:
+    #: the first tested continuous metric of :attr:`metrics`
+    main_metric: ClassVar[str] = ""
+    #: parameters of the task's problem that set how it is solved rather than what is measured (a
+    #: mission's planning model): the report compares their values as arms, within one problem, instead
+    #: of counting them into the problem's identity (every other parameter is part of it)
+    arm_parameters: ClassVar[tuple[str, ...]] = ()
 
     # --- the job -------------------------------------------------------------------------------------
 
@@ -221,6 +228,7 @@ class StaticTask(Task):
 
     title = "Static problems"
     metrics = STATIC_METRICS
+    main_metric = "final_objective_rank"
 
     def __init__(self, problem: Any) -> None:
         self.problem = problem

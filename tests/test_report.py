@@ -260,13 +260,14 @@ def test_runtimes_and_ecdf_by_hand(built):
     assert g[0] == 10.0 and g[-1] == pytest.approx(60.0)
     f = at.ecdf["wpa"][0.1]
     assert f[g < 40].max() == 0.0 and f[-1] == pytest.approx(1 / 3)
-    rows = {(r.arm, r.target_gap): r for r in anytime.anytime_table(rep.anytime).itertuples()}
+    rows = {(r.arm, r.target): r for r in anytime.anytime_table(rep.anytime).itertuples()}
     # aRT: evaluations to the target, or in full when missed, over the runs that reached it.
     assert rows[("wpa", 0.1)].aRT == (40 + 30 + 50) / 1
     assert rows[("iwpa", 0.1)].aRT == (20 + 20 + 60) / 1
     assert rows[("iwpa", 0.001)].aRT == math.inf and rows[("iwpa", 0.001)].reached == 0
     ecdf = list(csv.DictReader((out / "ecdf.csv").open()))
-    assert {r["target_gap"] for r in ecdf} == {"0.1", "0.01", "0.001"}
+    assert {r["target"] for r in ecdf} == {"0.1", "0.01", "0.001", "all"}
+    assert {r["precision"] for r in ecdf} == {"relative gap"}
 
 
 def test_convergence_median_band_by_hand(built):
@@ -317,7 +318,7 @@ def test_static_problems_get_their_own_metrics_and_the_known_optimum(tmp_path):
     assert s.loc["de", "kind"] == "static" and "success_k" not in s.columns
     assert s.loc["de", "gap_to_optimum_median"] == pytest.approx(0.2)
     assert s.loc["pso", "final_objective_rank_median"] == pytest.approx(2.0)
-    assert rep.anytime[0].ref.source == "known optimum of the problem" and rep.anytime[0].ref.value == 0.0
+    assert rep.anytime[0].ref.source == "declared optimum of the problem" and rep.anytime[0].ref.value == 0.0
     md = (tmp_path / "out" / "summary.md").read_text()
     assert "gap to the known optimum" in md and "terminal time" not in md and "n/a [" not in md
     r = _pw(rep, "final_objective_rank")
@@ -443,10 +444,10 @@ def test_ioh_export_reads_back_the_feasible_improvements(built, sweep, tmp_path)
     rep = _quiet([sweep], tmp_path / "out", figures=False, ioh=tmp_path / "ioh")
     files = sorted((tmp_path / "ioh").rglob("*.json"))
     assert [f.relative_to(tmp_path / "ioh").as_posix() for f in files] == [
-        "iwpa/IOHprofiler_f1_paper.json", "wpa/IOHprofiler_f1_paper.json"]
-    back = ioh.read_ioh(tmp_path / "ioh" / "wpa" / "IOHprofiler_f1_paper.json")
+        "iwpa/IOHprofiler_f202_paper.json", "wpa/IOHprofiler_f202_paper.json"]
+    back = ioh.read_ioh(tmp_path / "ioh" / "wpa" / "IOHprofiler_f202_paper.json")
     meta = back["meta"]
-    assert meta["algorithm"]["name"] == "wpa" and meta["function_id"] == 1 and meta["maximization"] is False
+    assert meta["algorithm"]["name"] == "wpa" and meta["function_id"] == 202 and meta["maximization"] is False
     assert meta["scenarios"][0]["dimension"] == 9
     # wpa seed 0: (10, 200, infeasible), (20, 150), (40, 110); seed 1: (10, 150), (30, 130); seed 2 never
     # feasible: left out of the export and listed.

@@ -366,12 +366,42 @@ def test_an_unwritable_out_directory(sweep, tmp_path, capsys):
         ro.chmod(0o700)
 
 
-def test_an_existing_report_directory_is_reused(sweep, tmp_path):
+def test_an_existing_report_is_replaced_whole_and_other_directories_are_refused(sweep, tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "old.txt").write_text("kept")
+    (out / "report.md").write_text("an old report")
+    (out / "old.txt").write_text("of the old report")
     assert report.main([str(sweep), "--out", str(out), "--no-figures"]) == 0
-    assert (out / "old.txt").read_text() == "kept" and (out / "report.md").is_file()
+    assert not (out / "old.txt").exists() and "# metaopt report" in (out / "report.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "sweep"]  # nothing staged is left
+    # a directory that is not a report (here: the sweep itself, and a folder of other files) is never replaced
+    other = tmp_path / "mine"
+    other.mkdir()
+    (other / "notes.txt").write_text("keep")
+    for target in (other, sweep):
+        assert report.main([str(sweep), "--out", str(target), "--no-figures"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "exists and is not a report" in err, err
+    assert (other / "notes.txt").read_text() == "keep" and (sweep / "batch" / "0" / "result.json").is_file()
+
+
+def test_a_report_that_fails_leaves_the_old_one_and_nothing_half_written(sweep, tmp_path, monkeypatch):
+    from metaopt.report import figures
+
+    out, ioh_dir = tmp_path / "out", tmp_path / "ioh"
+    assert report.main([str(sweep), "--out", str(out), "--no-figures", "--ioh", str(ioh_dir)]) == 0
+    before = {p.relative_to(tmp_path): p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()
+              and not p.is_relative_to(sweep)}
+
+    def boom(*args, **kw):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(figures, "all_figures", boom)
+    assert report.main([str(sweep), "--out", str(out), "--ioh", str(ioh_dir)]) == 2
+    after = {p.relative_to(tmp_path): p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()
+             and not p.is_relative_to(sweep)}
+    assert after == before  # the old report and export as they were, no staging folder left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ioh", "out", "sweep"]
 
 
 def test_every_job_unreadable_exits_1_and_lists_them(tmp_path, capsys):

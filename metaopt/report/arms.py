@@ -1,18 +1,19 @@
 """Arms: which jobs are runs of the same configuration, and which arms may be compared.
 
-The factors that define an arm are the configuration keys the sweep varies (``hydra.sweeper.params``
-of the experiment and the command line's sweeps, both saved in the sweep's ``multirun.yaml``), any
-other key whose value differs between the jobs (e.g. two sweeps run with different budgets), or the
-keys given with ``--arm-by``. The seeds are not factors: ``(scenario_seed, seed)`` pairs the jobs of
-different arms (the blocks of the tests). Arms are compared only within a group: the jobs of one
-problem (``problem``, and ``problem.dim`` where it varies).
+Groups are problem identities (:mod:`metaopt.report.identity`): arms are compared only within one, and
+the same arm label appears in every group it ran on. The factors that define an arm are what varies
+apart from the problem: the configuration keys the sweep varies (``hydra.sweeper.params`` of the
+experiment and the command line's sweeps, both saved in the sweep's ``multirun.yaml``) and any other key
+whose value differs between the jobs of one group (e.g. two sweeps run with different budgets), or the
+keys given with ``--arm-by``. A key that differs only between groups (a budget of 100 x dim, say) does
+not split arms. The seeds are not factors: ``(scenario_seed, seed)`` pairs the jobs of different arms
+(the blocks of the tests).
 
 Values sort in the order the sweep lists them where it does, else numbers as numbers, then text.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -21,11 +22,14 @@ from typing import Any
 
 import yaml
 
+from metaopt.report.identity import assign_identities, group_order
 from metaopt.report.jobs import JobRecord, ReportError
+from metaopt.report.labels import display_key, fmt_value, natural_key
 from metaopt.run_files import RunFileError, read_text
 
+__all__ = ["Arm", "assign_arms", "display_key", "fmt_value", "groups", "natural_key"]
+
 SEED_KEYS = ("seed", "scenario_seed")  # blocks, not arms
-GROUP_KEYS = ("problem", "problem.dim")  # arms of different problems are never compared
 NOT_FACTORS = ("resume", "output.", "hydra")  # settings that cannot change a job's result
 
 
@@ -42,28 +46,6 @@ class Arm:
     @property
     def optimizer(self) -> str:
         return str(self.factors.get("optimizer", self.jobs[0].config.get("optimizer") if self.jobs else "?"))
-
-
-def fmt_value(x: Any) -> str:
-    """A config value as it is typed in an override (``true``, ``null``, ``300``, ``0.5``)."""
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if x is None:
-        return "null"
-    if isinstance(x, float) and x.is_integer() and abs(x) < 1e15:
-        return str(int(x))
-    return str(x)
-
-
-def natural_key(text: str) -> tuple[int, float, str]:
-    """Numbers before text, numbers by value (``0 < 300 < 1000``), text alphabetically."""
-    try:
-        v = float(text)
-        if not math.isnan(v):
-            return (0, v, "")
-    except ValueError:
-        pass
-    return (1, 0.0, text)
 
 
 def _key(raw: str) -> str:
@@ -113,50 +95,62 @@ def _is_factor_key(key: str) -> bool:
     return key not in SEED_KEYS and not key.startswith(NOT_FACTORS) and key != "config_hash"
 
 
+def identity_keys(job: JobRecord) -> set[str]:
+    """The configuration keys of the job's problem identity (never arm factors)."""
+    return {"problem", *(f"problem.{k}" for k in job.identity_params)}
+
+
 def varying_keys(jobs: Sequence[JobRecord]) -> list[str]:
-    """Configuration keys whose value differs between the ok jobs. A parameter of an optimizer counts
-    only when it differs between jobs of that same optimizer (other optimizers do not have it)."""
+    """Configuration keys whose value differs between ok jobs of the same group, its identity's keys
+    left out. A parameter of an optimizer counts only when it differs between jobs of that same
+    optimizer (other optimizers do not have it)."""
     keys: list[str] = []
     for j in jobs:
-        keys.extend(k for k in j.config if k not in keys and _is_factor_key(k))
-    by_opt: dict[Any, list[JobRecord]] = {}
+        ident = identity_keys(j)
+        keys.extend(k for k in j.config if k not in keys and _is_factor_key(k) and k not in ident)
+    pools: dict[tuple[str, Any], list[JobRecord]] = {}
+    by_group: dict[str, list[JobRecord]] = {}
     for j in jobs:
-        by_opt.setdefault(j.config.get("optimizer"), []).append(j)
+        pools.setdefault((j.group, j.config.get("optimizer")), []).append(j)
+        by_group.setdefault(j.group, []).append(j)
     out = []
     for k in keys:
-        pools = by_opt.values() if k.startswith("optimizer.") else [jobs]
-        if any(len({fmt_value(j.config.get(k, "?")) for j in pool}) > 1 for pool in pools):
+        within = pools.values() if k.startswith("optimizer.") else by_group.values()
+        if any(len({fmt_value(j.config.get(k, "?")) for j in pool if k not in identity_keys(j)}) > 1
+               for pool in within):
             out.append(k)
     return out
-
-
-def display_key(key: str) -> str:
-    """The key as arm labels show it: an optimizer's parameter without ``optimizer.``."""
-    return key[len("optimizer."):] if key.startswith("optimizer.") else key
 
 
 def choose_factors(jobs: Sequence[JobRecord], sweeps: Sequence[Path],
                    arm_by: Sequence[str] | None = None) -> tuple[list[str], dict[str, list[str]]]:
     """``(factor keys, listed values per key)``: ``arm_by`` if given (each must be a configuration key of
-    some job, else :class:`ReportError`), else the swept keys that vary, then the other varying keys."""
+    some job, else :class:`ReportError`), else the swept keys that vary within a group, then the other
+    such keys."""
     ok = [j for j in jobs if j.ok]
     listed: dict[str, list[str]] = {}
     for s in sweeps:
         for k, v in sweep_factors(s).items():
             listed.setdefault(k, []).extend(x for x in v if x not in listed.get(k, []))
     if arm_by:
-        known = {k for j in jobs for k in j.config}
-        bad = [k for k in arm_by if k not in known]
-        if bad:
-            keys = sorted(k for k in known if _is_factor_key(k))
-            raise ReportError(f"--arm-by {','.join(bad)}: not a configuration key of any job; keys: "
-                              f"{', '.join(keys)}")
         return list(arm_by), listed
     varying = varying_keys(ok)
     # What the sweep lists, in its order; then other varying keys, the optimizer first.
     rest = sorted((k for k in varying if k not in listed), key=lambda k: k != "optimizer")
     factors = [k for k in listed if k in varying] + rest
     return factors, listed
+
+
+def check_arm_by(jobs: Sequence[JobRecord], arm_by: Sequence[str] | None) -> None:
+    """:class:`ReportError` for an ``--arm-by`` key that no job has."""
+    if not arm_by:
+        return
+    known = {k for j in jobs for k in j.config}
+    bad = [k for k in arm_by if k not in known]
+    if bad:
+        keys = sorted(k for k in known if _is_factor_key(k))
+        raise ReportError(f"--arm-by {','.join(bad)}: not a configuration key of any job; keys: "
+                          f"{', '.join(keys)}")
 
 
 def _label(factors: Mapping[str, Any], head: str) -> str:
@@ -168,30 +162,29 @@ def _label(factors: Mapping[str, Any], head: str) -> str:
 
 def assign_arms(jobs: Sequence[JobRecord], sweeps: Sequence[Path],
                 arm_by: Sequence[str] | None = None) -> tuple[list[Arm], list[str]]:
-    """``(arms, factor keys)``: the jobs grouped into arms (setting ``job.arm`` and ``job.group``),
-    sorted by their factor values (see the module docstring). Failed and unreadable jobs join the arm
-    their configuration names."""
+    """``(arms, factor keys)``: the jobs' problem identities assigned (their group), then the jobs of
+    each group grouped into arms (setting ``job.arm``), sorted by group, then by their factor values
+    (see the module docstring). Failed and unreadable jobs join the arm their configuration names."""
+    check_arm_by(jobs, arm_by)
+    assign_identities(jobs, arm_by)
     factors, listed = choose_factors(jobs, sweeps, arm_by)
     optimizers = {j.config.get("optimizer") for j in jobs if j.ok}
     name_in_label = "optimizer" in factors or len(optimizers) <= 1
-    # The problem names the group; its other group keys only where they vary.
-    group_keys = [k for k in GROUP_KEYS[1:] if len({fmt_value(j.config.get(k)) for j in jobs if j.ok}) > 1]
-    arms: dict[str, Arm] = {}
+    arms: dict[tuple[str, str], Arm] = {}
     for j in jobs:
         values = {k: j.config.get(k) for k in factors}
         head = fmt_value(j.config.get("optimizer", "?")) if name_in_label else ""
         j.arm = _label(values, head)
-        j.group = fmt_value(j.config.get("problem")) + "".join(
-            f",{k}={fmt_value(j.config.get(k))}" for k in group_keys)
-        arm = arms.setdefault(j.arm, Arm(j.arm, j.group, values))
+        arm = arms.setdefault((j.group, j.arm), Arm(j.arm, j.group, values))
         (arm.jobs if j.ok else arm.other).append(j)
+    order = group_order(jobs, listed.get("problem", []))
 
     def sort_key(a: Arm) -> list[Any]:
-        key: list[Any] = [natural_key(a.group)]
+        key: list[Any] = [order[a.group]]
         for k in (["optimizer"] if name_in_label and "optimizer" not in factors else []) + factors:
             v = fmt_value(a.factors.get(k, a.optimizer if k == "optimizer" else None))
-            order = listed.get(k, [])
-            key.append((order.index(v), natural_key("")) if v in order else (len(order), natural_key(v)))
+            seq = listed.get(k, [])
+            key.append((seq.index(v), natural_key("")) if v in seq else (len(seq), natural_key(v)))
         return key
 
     return sorted(arms.values(), key=sort_key), factors

@@ -43,10 +43,17 @@ def _seed(text: str) -> int:
 
 
 def check_output_dir(option: str, path: Path) -> None:
-    """``path`` can be made (or is) a writable directory, else :class:`ReportError`."""
+    """``path`` can be made, or replaced when the report is complete (it is an earlier report or IOH
+    export, or empty), and its parent is a writable directory; else :class:`ReportError`."""
+    from metaopt.report.build import looks_like_ioh, looks_like_report
+
     if path.exists() and not path.is_dir():
         raise ReportError(f"{option} {path}: exists and is not a directory")
-    parent = next((p for p in (path, *path.parents) if p.exists()), Path("."))
+    if path.exists() and not (looks_like_ioh(path) if option == "--ioh" else looks_like_report(path)):
+        what = "an IOH export" if option == "--ioh" else "a report (no report.md, or it holds jobs)"
+        raise ReportError(f"{option} {path}: exists and is not {what}; it would be replaced: choose another "
+                          "directory, or remove it")
+    parent = next((p for p in path.absolute().parents if p.exists()), Path("."))
     if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
         raise ReportError(f"{option} {path}: {parent} is not a writable directory")
 
@@ -63,13 +70,15 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("sweeps", nargs="+", type=Path, metavar="SWEEP_DIR")
     ap.add_argument("--out", type=Path, default=None, help="report directory (default: FIRST_SWEEP/report)")
     ap.add_argument("--target-gap", type=_finite("--target-gap", positive=True), default=0.01,
-                    help="main target gap for the anytime table and figures (default 0.01)")
+                    help="a relative target gap added to 0.1, 0.01, 0.001 for problems without a declared "
+                         "optimum (default 0.01); a declared optimum gets COCO's targets f - f_opt in "
+                         "1e2 ... 1e-8")
     ap.add_argument("--seed-for-figures", type=_seed, default=None,
                     help="optimizer seed of the per-seed mission and convergence figures "
                          "(default: the smallest)")
     ap.add_argument("--lower-bound", type=_finite("--lower-bound"), default=None,
-                    help="reference of the gaps (default: the known optimum, a convex lower bound, else the "
-                         "best found)")
+                    help="reference of the gaps of a report of one problem (default: its declared optimum, "
+                         "a convex lower bound, else the best found)")
     ap.add_argument("--arm-by", default=None, metavar="KEY[,KEY...]",
                     help="configuration keys that define an arm (default: what the sweep varies), e.g. "
                          "optimizer,problem.threat_margin_m")

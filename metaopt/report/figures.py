@@ -1,27 +1,32 @@
 """Figures of a report (matplotlib, Agg; each written as PNG and SVG), drawn from the jobs' files.
 
-For every group of arms (one problem):
+For every group of arms (one problem identity):
 
 - ``convergence_median``: per arm, median and interquartile band over the runs of the best feasible
-  objective against evaluations (of its gap to the reference on a log scale when the reference is a
-  bound or the known optimum), over the fraction of runs that have a feasible point;
-- ``ecdf``: runtime ECDFs (fraction of runs that reached a target gap within a budget), per target;
-- static problems: ``final_quality`` (box plots of the gap to the known optimum on a log scale, or of
-  the final objective);
+  objective against evaluations (of its precision on a log scale when the reference is a bound or the
+  declared optimum), over the fraction of runs that have a feasible point (only where some record has a
+  constraint violation);
+- ``ecdf``: runtime ECDFs: the fraction of (run, target) pairs reached over all the group's targets,
+  then one panel per target (a few of COCO's for a declared optimum);
+- static problems: ``final_quality`` (box plots of f - f_opt on a log scale where the optimum is
+  declared, else of the final objective);
 - the figures the arms' task adds (:meth:`metaopt.task.Task.report_figures`; the UAV mission's: success
   rates, terminal times, flown paths, one seed's missions, in :mod:`metaopt.uav.report_figures`);
 - ``factor_grid``: when the arms differ in exactly two factors, one panel of median convergence per
   combination, rows and columns the two factors' values.
 
-A group's figures carry its name in the file name when the report has more than one group.
+Across problems: ``ecdf_across`` (per kind of precision, :mod:`metaopt.report.across`).
+
+A group's figures carry its name in the file name when the report has more than one group; names made
+from labels are safe and short (:class:`metaopt.report.labels.FileNames`), and report.md lists those
+that had to be shortened.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -29,22 +34,30 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker as mticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from metaopt import stats  # noqa: E402
 from metaopt.figures import legend_below, log_x  # noqa: E402
 from metaopt.registry import task_class  # noqa: E402
-from metaopt.report.anytime import Anytime  # noqa: E402
+from metaopt.report.across import AcrossEcdf  # noqa: E402
+from metaopt.report.anytime import ABSOLUTE, Anytime, runtime_to_target  # noqa: E402
 from metaopt.report.arms import Arm, display_key, fmt_value  # noqa: E402
 from metaopt.report.jobs import JobRecord  # noqa: E402
-from metaopt.report.tables import arm_kind, values  # noqa: E402
+from metaopt.report.labels import FileNames, shown  # noqa: E402
+from metaopt.report.metrics import num  # noqa: E402
+from metaopt.report.tables import arm_kind  # noqa: E402
 
 GAP_FLOOR = 1e-12  # a gap of exactly 0 is drawn here on a log axis
+ABSOLUTE_PANELS = (1e1, 1e-2, 1e-5, 1e-8)  # the per-target ECDF panels of a declared optimum
+
+_slug = FileNames()
 
 
 def slug(label: str) -> str:
-    """A file-name-safe form of a label."""
-    return re.sub(r"[^A-Za-z0-9]+", "_", label).strip("_") or "arm"
+    """A file-name-safe form of a label (shortened with a digest when long)."""
+    return _slug(label)
 
 
 def save(fig: Any, out: Path, name: str) -> str:
@@ -56,8 +69,33 @@ def save(fig: Any, out: Path, name: str) -> str:
 
 
 def arm_colours(arms: Sequence[Arm]) -> dict[str, Any]:
+    """A colour per arm label (the same label has the same colour in every group)."""
     cmap = plt.get_cmap("tab10")
-    return {a.label: cmap(i % 10) for i, a in enumerate(arms)}
+    labels = list(dict.fromkeys(a.label for a in arms))
+    return {lab: cmap(i % 10) for i, lab in enumerate(labels)}
+
+
+def log_evaluations(ax: Any, lo: float, hi: float) -> None:
+    """Log x axis over ``[lo, hi]`` whose tick labels do not collide: within two decades, plain labels at
+    1, 2 and 5 times a power of ten only (matplotlib would label minor ticks in its own way)."""
+    log_x(ax, lo, hi)
+    a, b = ax.get_xlim()
+    if b / a <= 100:
+        ax.xaxis.set_major_locator(mticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(mticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(mticker.NullFormatter())
+
+
+def box_width(labels: Sequence[str], per_box: float) -> float:
+    """The width (inches) of a figure with one box or bar per label: room for each, and for the longest
+    label as a slanted tick label."""
+    longest = max((len(shown(lab)) for lab in labels), default=0)
+    return max(5.5, per_box * len(labels) + 2, 0.07 * longest + 3)
+
+
+def _ylabel(at: Anytime) -> str:
+    return ("f - f_opt" if at.precision == ABSOLUTE else "relative gap to the reference") + \
+        f" (floor {GAP_FLOOR:g})"
 
 
 # --- convergence and ECDF -------------------------------------------------------------------------------
@@ -90,23 +128,23 @@ def _curve_axes(ax: Any, at: Anytime, arms: Sequence[Arm], colours: Mapping[str,
     """Median convergence of ``arms`` on ``ax`` (gap on a log scale when the reference is a bound)."""
     use_gap = at.ref.is_bound and bool(at.gap_curves)
     curves = at.gap_curves if use_gap else at.curves
-    shown = [a for a in arms if a.label in curves]
-    top = _top([curves[a.label] for a in shown], use_gap)
-    for a in shown:
+    drawn = [a for a in arms if a.label in curves]
+    top = _top([curves[a.label] for a in drawn], use_gap)
+    for a in drawn:
         c = curves[a.label]
         n = int(c["runs"][0])
         ever = int(round(at.curves[a.label]["feasible"][-1] * n))
         note = ("" if np.isfinite(c["median"]).any()
                 else f"median never feasible; feasible runs: {ever} of {n}")
-        _band(ax, at.grid, c, colours[a.label], f"{a.label} (n={n}" + (f", {note})" if note else ")")
+        _band(ax, at.grid, c, colours[a.label], f"{shown(a.label)} (n={n}" + (f", {note})" if note else ")")
               if legend else None, top, GAP_FLOOR if use_gap else None)
         if note and not legend and ever:
             ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", fontsize=8)
-    if not any(np.nanmax(at.curves[a.label]["feasible"]) > 0 for a in shown):
+    if not any(np.nanmax(at.curves[a.label]["feasible"]) > 0 for a in drawn):
         ax.text(0.5, 0.5, "no feasible point in any run", transform=ax.transAxes, ha="center")
     if use_gap:
         ax.set_yscale("log")
-        ax.set_ylabel(f"gap to reference (floor {GAP_FLOOR:g})")
+        ax.set_ylabel(_ylabel(at))
     else:
         ax.set_ylabel("best feasible objective")
     ax.grid(alpha=0.3)
@@ -114,45 +152,98 @@ def _curve_axes(ax: Any, at: Anytime, arms: Sequence[Arm], colours: Mapping[str,
 
 def convergence_median_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, Any], out: Path,
                               name: str) -> str | None:
-    """Median and interquartile band of the best feasible objective (or gap) per arm against
-    evaluations, over the fraction of runs with a feasible point."""
-    shown = [a for a in arms if a.label in at.curves]
-    if not shown or at.grid.size == 0:
+    """Median and interquartile band of the best feasible objective (or precision) per arm against
+    evaluations, over the fraction of runs with a feasible point where some record was infeasible."""
+    drawn = [a for a in arms if a.label in at.curves]
+    if not drawn or at.grid.size == 0:
         return None
-    fig, (ax, ax_f) = plt.subplots(2, 1, figsize=(7.5, 6.2), sharex=True, height_ratios=(2.2, 1.0))
-    _curve_axes(ax, at, shown, colours, legend=True)
-    for a in shown:
-        ax_f.step(at.grid, at.curves[a.label]["feasible"], where="post", color=colours[a.label])
-    ax_f.set_ylim(-0.03, 1.03)
-    ax_f.set_ylabel("runs with a\nfeasible point")
-    ax_f.grid(alpha=0.3)
-    log_x(ax_f, at.grid[0], at.grid[-1])
-    ax_f.set_xlabel("evaluations")
-    ax.set_title(f"{at.group}: median and interquartile band over runs (a run without a feasible point "
-                 "counts as worst)", fontsize=9)
+    if at.constrained:
+        fig, (ax, ax_f) = plt.subplots(2, 1, figsize=(7.5, 6.2), sharex=True, height_ratios=(2.2, 1.0))
+    else:
+        fig, ax = plt.subplots(figsize=(7.5, 4.8))
+        ax_f = None
+    _curve_axes(ax, at, drawn, colours, legend=True)
+    if ax_f is not None:
+        for a in drawn:
+            ax_f.step(at.grid, at.curves[a.label]["feasible"], where="post", color=colours[a.label])
+        ax_f.set_ylim(-0.03, 1.03)
+        ax_f.set_ylabel("runs with a\nfeasible point")
+        ax_f.grid(alpha=0.3)
+    bottom = ax_f if ax_f is not None else ax
+    log_evaluations(bottom, at.grid[0], at.grid[-1])
+    bottom.set_xlabel("evaluations")
+    worst = "\n(a run without a feasible point counts as worst)" if at.constrained else ""
+    ax.set_title(f"{shown(at.group)}: median and interquartile band over runs{worst}", fontsize=9)
     legend_below(fig, ax, ncol=2)
     return save(fig, out, name)
 
 
+def panel_targets(at: Anytime) -> tuple[float, ...]:
+    """The targets that get a panel of their own in a group's ECDF figure."""
+    return ABSOLUTE_PANELS if at.precision == ABSOLUTE else at.targets
+
+
 def ecdf_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, Any], out: Path,
                 name: str) -> str | None:
-    """One panel per target gap: fraction of runs that reached it against evaluations, one line per arm."""
+    """The fraction of (run, target) pairs reached over all targets, then one panel per target: the
+    fraction of runs that reached it, against evaluations, one line per arm."""
     labels = [a.label for a in arms if a.label in at.ecdf]
     if not labels or at.grid.size == 0 or math.isnan(at.ref.value):
         return None
-    n = len(at.targets)
-    fig, axes = plt.subplots(1, n, figsize=(4.0 * n, 3.8), sharey=True, squeeze=False)
-    for ax, t in zip(axes[0], at.targets, strict=True):
+    targets = panel_targets(at)
+    n = 1 + len(targets)
+    fig, axes = plt.subplots(1, n, figsize=(3.3 * n, 3.9), sharey=True, squeeze=False)
+    what = "f - f_opt" if at.precision == ABSOLUTE else "gap"
+    for k, ax in enumerate(axes[0]):
+        reached = False
         for label in labels:
-            ax.step(at.grid, at.ecdf[label][t], where="post", color=colours[label], label=label)
-        log_x(ax, at.grid[0], at.grid[-1])
+            if k == 0:
+                y, lab = at.ecdf_all[label], shown(label)
+            else:
+                y, lab = _ecdf_at(at, arms, label, targets[k - 1]), None
+            ax.step(at.grid, y, where="post", color=colours[label], label=lab)
+            reached = reached or bool(np.nanmax(y) > 0)
+        if not reached:
+            ax.text(0.5, 0.5, "no run reached it", transform=ax.transAxes, ha="center", fontsize=8)
+        log_evaluations(ax, at.grid[0], at.grid[-1])
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel("evaluations")
-        ax.set_title(f"target gap {t:g}", fontsize=9)
+        ax.set_title(f"all {len(at.all_targets)} targets" if k == 0 else f"{what} <= {targets[k - 1]:g}",
+                     fontsize=9)
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("fraction of runs that reached the target")
-    fig.suptitle(f"{at.group}: runtime ECDF (reference: {at.ref.source})", fontsize=10)
-    legend_below(fig, axes[0][0], ncol=min(3, len(labels)))
+    axes[0][0].set_ylabel("fraction reached")
+    fig.suptitle(f"{shown(at.group)}: runtime ECDF; reference {at.ref.value:.6g}, the {at.ref.source}",
+                 fontsize=9)
+    legend_below(fig, axes[0][0], ncol=min(4, len(labels)))
+    return save(fig, out, name)
+
+
+def _ecdf_at(at: Anytime, arms: Sequence[Arm], label: str, target: float) -> np.ndarray:
+    """The ECDF of one target, from the table targets' runtimes or recomputed from the records."""
+    if target in at.ecdf[label]:
+        return at.ecdf[label][target]
+    arm = next(a for a in arms if a.label == label)
+    rt = [runtime_to_target(j.run.convergence, at.ref, target) for j in arm.jobs
+          if j.run is not None and j.run.convergence is not None]
+    return stats.runtime_ecdf(rt, at.grid)
+
+
+def ecdf_across_figure(ae: AcrossEcdf, colours: Mapping[str, Any], out: Path, name: str) -> str | None:
+    """The runtime ECDF of each arm over problems (:class:`metaopt.report.across.AcrossEcdf`)."""
+    if ae.grid.size == 0:
+        return None
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    for label, f in ae.fraction.items():
+        ax.step(ae.grid, f, where="post", color=colours.get(label), label=shown(label))
+    log_evaluations(ax, ae.grid[0], ae.grid[-1])
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("evaluations / dimension" if ae.per_dimension else "evaluations")
+    ax.set_ylabel("fraction of (run, target) pairs reached")
+    what = ("targets f - f_opt in 10^2 ... 10^-8" if ae.precision == ABSOLUTE
+            else "targets: relative gaps to each problem's reference")
+    ax.set_title(f"runtime ECDF over {len(ae.groups)} problems, each weighing the same\n({what})", fontsize=9)
+    ax.grid(alpha=0.3)
+    legend_below(fig, ax, ncol=min(4, len(ae.fraction)))
     return save(fig, out, name)
 
 
@@ -182,32 +273,40 @@ def seed_jobs(arms: Sequence[Arm], seed: int | None) -> tuple[int | None, int | 
 # --- static problems ------------------------------------------------------------------------------------
 
 
-def final_quality_figure(arms: Sequence[Arm], colours: Mapping[str, Any], out: Path, name: str) -> str | None:
-    """Box plot per arm of the gap to the known optimum (log scale) where the problem has one, else of
-    the final objective; infeasible solutions are counted in the tick labels, not drawn."""
-    use_gap = any(np.isfinite(values(a, "gap_to_optimum")).any() for a in arms)
-    metric = "gap_to_optimum" if use_gap else "final_objective_rank"
+def final_quality_figure(arms: Sequence[Arm], at: Anytime | None, colours: Mapping[str, Any], out: Path,
+                         name: str) -> str | None:
+    """Box plot per arm of f - f_opt (log scale) where the problem declares its optimum, else of the final
+    objective; infeasible solutions are counted in the tick labels, not drawn."""
+    use_gap = at is not None and at.precision == ABSOLUTE
+
+    def value(j: JobRecord) -> float:
+        r = j.result
+        obj = num(r.get("objective"))
+        if r.get("feasible") is False or not math.isfinite(obj):
+            return math.inf
+        return obj - num(r.get("optimum_value")) if use_gap else obj
+
     data = []
     for a in arms:
-        v = values(a, metric)
+        v = np.array([value(j) for j in a.jobs], dtype=float)
         fin = v[np.isfinite(v)]
         data.append((a, np.maximum(fin, GAP_FLOOR) if use_gap else fin, int(np.sum(np.isinf(v)))))
     if not any(d[1].size for d in data):
         return None
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.3 * len(data) + 2), 4.2))
+    fig, ax = plt.subplots(figsize=(box_width([a.label for a, _, _ in data], 1.3), 4.2))
     ax.boxplot([d[1] if d[1].size else [np.nan] for d in data], showfliers=False)
     rng = np.random.default_rng(0)
     for i, (a, v, _) in enumerate(data, start=1):
         ax.plot(i + rng.uniform(-0.12, 0.12, v.size), v, "o", ms=4, alpha=0.8, color=colours[a.label])
     ax.set_xticks(range(1, len(data) + 1),
-                  [a.label + (f"\n({k} infeasible)" if k else "") for a, _, k in data])
+                  [shown(a.label) + (f"\n({k} infeasible)" if k else "") for a, _, k in data])
     plt.setp(ax.get_xticklabels(), rotation=20, ha="right", fontsize=7)
     if use_gap:
         ax.set_yscale("log")
-        ax.set_ylabel(f"gap to the known optimum (floor {GAP_FLOOR:g})")
+        ax.set_ylabel(f"f - f_opt (floor {GAP_FLOOR:g})")
     else:
         ax.set_ylabel("final objective (feasible)")
-    ax.set_title(f"{arms[0].group}: final solution per arm", fontsize=10)
+    ax.set_title(f"{shown(arms[0].group)}:\nfinal solution per arm", fontsize=10)
     ax.grid(alpha=0.3, axis="y")
     fig.tight_layout()
     return save(fig, out, name)
@@ -240,7 +339,7 @@ def factor_grid_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, A
     for r, rv in enumerate(rows_v):
         for c, cv in enumerate(cols_v):
             ax = axes[r][c]
-            head = f"{display_key(keys[0])}={rv}, {display_key(keys[1])}={cv}"
+            head = shown(f"{display_key(keys[0])}={rv}, {display_key(keys[1])}={cv}")
             a = cell.get((rv, cv))
             if a is None or a.label not in at.curves:
                 ax.set_title(head + " (no runs)", fontsize=9)
@@ -255,8 +354,8 @@ def factor_grid_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, A
                 ax.set_ylabel("")
     for ax in axes[-1]:
         ax.set_xlabel("evaluations")
-        log_x(ax, at.grid[0], at.grid[-1])
-    fig.suptitle(f"{at.group}: median convergence per combination of {display_key(keys[0])} and "
+        log_evaluations(ax, at.grid[0], at.grid[-1])
+    fig.suptitle(f"{shown(at.group)}: median convergence per combination of {display_key(keys[0])} and "
                  f"{display_key(keys[1])}", fontsize=11)
     fig.tight_layout()
     return save(fig, out, name)
@@ -268,8 +367,9 @@ def factor_grid_figure(at: Anytime, arms: Sequence[Arm], colours: Mapping[str, A
 @dataclass(frozen=True)
 class FigureContext:
     """What a task's report figures need of the report (:meth:`metaopt.task.Task.report_figures`): the
-    output directory, the summary table, the arms' colours, the seed of the per-seed figures, and the
-    file-name suffix and title text that name the group when the report has several."""
+    output directory, the summary table (the group's rows), the arms' colours, the seed of the per-seed
+    figures, the file-name suffix and title text that name the group when the report has several, and
+    :attr:`names`, which turns an arm label into a safe file-name part."""
 
     group: str
     out: Path
@@ -278,35 +378,44 @@ class FigureContext:
     seed: int | None
     suffix: str
     on: str
+    names: FileNames = field(default_factory=FileNames)
 
 
 def _group_figures(g: str, arms: Sequence[Arm], at: Anytime, summary: pd.DataFrame, out: Path,
-                   seed: int | None, target_gap: float, many: bool) -> list[tuple[str, str | None]]:
-    sfx = f"_{slug(g)}" if many else ""
-    on = f" ({g})" if many else ""
-    colours = arm_colours(arms)
+                   seed: int | None, many: bool, colours: Mapping[str, Any],
+                   names: FileNames) -> list[tuple[str, str | None]]:
+    sfx = f"_{names(g)}" if many else ""
+    on = f" ({shown(g)})" if many else ""
     task = task_class(arm_kind(arms[0]))
     figs: list[tuple[str, str | None]] = [
         (f"Convergence, median and IQR over runs{on}",
          convergence_median_figure(at, arms, colours, out, f"convergence_median{sfx}")),
-        (f"Runtime ECDF (main target gap {target_gap:g}){on}",
-         ecdf_figure(at, arms, colours, out, f"ecdf{sfx}")),
+        (f"Runtime ECDF{on}", ecdf_figure(at, arms, colours, out, f"ecdf{sfx}")),
         (f"Median convergence per combination of the two factors{on}",
          factor_grid_figure(at, arms, colours, out, f"factor_grid{sfx}")),
     ]
     if "final_objective_rank" in {m.name for m in task.metrics}:  # a single solve's quality
         figs.append((f"Final solution per arm{on}",
-                     final_quality_figure(arms, colours, out, f"final_quality{sfx}")))
-    figs += task.report_figures(arms, FigureContext(g, out, summary, colours, seed, sfx, on))
+                     final_quality_figure(arms, at, colours, out, f"final_quality{sfx}")))
+    rows = summary[summary["group"] == g] if "group" in summary else summary
+    figs += task.report_figures(arms, FigureContext(g, out, rows, colours, seed, sfx, on, names))
     return figs
 
 
 def all_figures(groups: Mapping[str, Sequence[Arm]], ats: Sequence[Anytime], summary: pd.DataFrame,
-                out: Path, seed: int | None, target_gap: float) -> list[tuple[str, str]]:
+                out: Path, seed: int | None, across: Sequence[AcrossEcdf] = (),
+                names: FileNames | None = None) -> list[tuple[str, str]]:
     """Every figure the data allow; returns ``[(title, png file name)]`` for report.md."""
+    names = names if names is not None else FileNames()
     by_group = {at.group: at for at in ats}
+    colours = arm_colours([a for arms in groups.values() for a in arms])
     figs = []
     for g, arms in groups.items():
-        figs += [(t, f) for t, f in _group_figures(g, arms, by_group[g], summary, out, seed, target_gap,
-                                                    len(groups) > 1) if f]
+        figs += [(t, f) for t, f in _group_figures(g, arms, by_group[g], summary, out, seed, len(groups) > 1,
+                                                    colours, names) if f]
+    for ae in across:
+        name = "ecdf_across" + ("" if ae.precision == ABSOLUTE else "_relative")
+        f = ecdf_across_figure(ae, colours, out, name)
+        if f:
+            figs.append((f"Runtime ECDF over {len(ae.groups)} problems ({ae.precision})", f))
     return figs

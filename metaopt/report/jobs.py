@@ -30,8 +30,10 @@ class JobRecord:
     """One job directory of a sweep, read back.
 
     ``config`` is the job's configuration flattened to override keys (``optimizer`` for its name,
-    ``optimizer.pack_size``, ``problem``, ``problem.dim``, ``seed``, ...), from Hydra's saved config and
-    result.json (which wins where both have a key). ``arm`` and ``group`` are set by
+    ``optimizer.pack_size``, ``problem``, ``problem.dim``, ``seed``, ...), from Hydra's saved config
+    (``hydra_config``, the same keys from that file alone) and result.json (which wins where both have
+    a key). The problem's identity (``problem_params``, ``identity_params``, ``identity``, ``group``) is
+    set by :func:`metaopt.report.identity.assign_identities`, ``arm`` by
     :func:`metaopt.report.arms.assign_arms`.
     """
 
@@ -42,8 +44,14 @@ class JobRecord:
     run: Run | None = None
     config: dict[str, Any] = field(default_factory=dict)
     overrides: list[str] = field(default_factory=list)
+    hydra_config: dict[str, Any] = field(default_factory=dict)
     arm: str = ""
     group: str = ""
+    identity: str = ""
+    problem_params: dict[str, Any] = field(default_factory=dict)  # every parameter, dotted names
+    identity_params: dict[str, Any] = field(default_factory=dict)  # those of the problem's identity
+    params_source: str = ""  # result.json, hydra config or none
+    defaults_assumed: list[str] = field(default_factory=list)  # parameters taken at their default
 
     @property
     def ok(self) -> bool:
@@ -99,6 +107,9 @@ def flat_config(hydra_config: Mapping[str, Any] | None, result: Mapping[str, Any
                 out[f"optimizer.{k}"] = v
         for k, v in (result.get("budget") or {}).items():
             out["planner.deadline_s" if k == "deadline_s" else f"budget.{k}"] = v
+        params = result.get("problem_params")
+        if isinstance(params, Mapping):
+            out.update(_flatten(params, "problem."))
     return out
 
 
@@ -144,6 +155,7 @@ def read_job(path: Path, sweep: Path) -> JobRecord:
     job.overrides = [str(o) for o in ov] if isinstance(ov, list) else []
     cfg = cfg if isinstance(cfg, dict) else None
     job.config = flat_config(cfg, None)  # where the job belongs even when its own files cannot be read
+    job.hydra_config = dict(job.config)
     if not (path / RESULT).exists():
         job.status, job.reason = "failed", _error_line(path / "error.txt")
     else:

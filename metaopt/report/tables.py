@@ -1,11 +1,13 @@
 """Tidy tables (pandas): one row per job, one row per replan, one row per arm; CSV and markdown output.
 
 - :func:`job_table` (``tidy.csv``): identification (sweep, job, status, reason, group, arm, the arm's
-  factors, seeds, overrides), every scalar of result.json flattened (``first_plan_objective``), the t = 0
-  lower bound where a run recorded one, and the metrics of :mod:`metaopt.report.metrics`;
+  factors, seeds, overrides), the problem's identity (``problem``, a ``problem.NAME`` column per
+  parameter, ``problem_identity``, where the parameters came from), every other scalar of result.json
+  flattened (``first_plan_objective``), the t = 0 lower bound where a run recorded one, and the metrics
+  of :mod:`metaopt.report.metrics`;
 - the tables a task adds (:meth:`metaopt.task.Task.report_tables`, e.g. the mission's ``replans.csv``);
-- :func:`summary_table` (``summary.csv``): per arm, job counts, rates with Wilson intervals (binary
-  metrics) and median / quartiles / count (continuous metrics).
+- :func:`summary_table` (``summary.csv``): per arm of each group, job counts, rates with Wilson
+  intervals (binary metrics) and median / quartiles / count (continuous metrics).
 """
 
 from __future__ import annotations
@@ -22,9 +24,11 @@ from metaopt import stats
 from metaopt.registry import task_class, task_for
 from metaopt.report.arms import Arm
 from metaopt.report.jobs import JobRecord
+from metaopt.report.labels import fmt_value
 from metaopt.report.metrics import Metric, derive, kind_of, metrics_of
 
-ID_COLUMNS = ("sweep", "job", "status", "reason", "group", "arm")
+ID_COLUMNS = ("sweep", "job", "status", "reason", "group", "problem_identity", "arm")
+ARM_KEY = ["group", "arm"]  # an arm is a label within a group
 
 
 # --- formatting -----------------------------------------------------------------------------------------
@@ -125,16 +129,27 @@ def t0_lower_bound(job: JobRecord) -> float:
 
 def job_table(jobs: Sequence[JobRecord], factors: Sequence[str]) -> pd.DataFrame:
     """``tidy.csv``: one row per job (ok, failed or unreadable), see the module docstring."""
+    params: list[str] = []
+    for j in jobs:
+        params.extend(k for k in j.problem_params if k not in params)
     rows = []
     for j in jobs:
         row: dict[str, Any] = {"sweep": str(j.sweep), "job": j.rel, "status": j.status, "reason": j.reason,
-                               "group": j.group, "arm": j.arm}
-        for k in ("optimizer", *factors, "seed", "scenario_seed"):
+                               "group": j.group, "problem_identity": j.identity, "arm": j.arm}
+        for k in ("optimizer", *factors):
+            row[k] = j.config.get(k)
+        row["problem"] = j.config.get("problem")
+        for k in params:
+            v = j.problem_params.get(k)
+            row[f"problem.{k}"] = fmt_value(v) if isinstance(v, list) else v
+        row["problem_params_source"] = j.params_source
+        row["problem_defaults_assumed"] = ",".join(j.defaults_assumed)
+        for k in ("seed", "scenario_seed"):
             row[k] = j.config.get(k)
         row["overrides"] = " ".join(j.overrides)
         if j.ok:
             row["kind"] = kind_of(j.result)
-            for k, v in flatten(j.result).items():
+            for k, v in flatten({k: v for k, v in j.result.items() if k != "problem_params"}).items():
                 row.setdefault(k, v)
             row["t0_lower_bound"] = t0_lower_bound(j)
             row.update(derive(j.result))
@@ -183,12 +198,12 @@ def _quartiles(metric: Metric) -> dict[str, Any]:
 def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str],
                   confidence: float = 0.95) -> pd.DataFrame:
     """``summary.csv``: one row per arm, in arm order (see the module docstring), by group-bys of the
-    tidy table; failed and unreadable jobs are counted but are in no rate or median."""
-    order = [a.label for a in arms]
-    counts = tidy.groupby("arm")["status"].value_counts().unstack(fill_value=0)
-    counts = counts.reindex(index=order, columns=["ok", "failed", "unreadable"], fill_value=0)
-    out = pd.DataFrame({"group": [a.group for a in arms], "arm": order,
-                        "kind": [arm_kind(a) for a in arms]}).set_index("arm", drop=False)
+    tidy table on (group, arm); failed and unreadable jobs are counted but are in no rate or median."""
+    index = pd.MultiIndex.from_tuples([(a.group, a.label) for a in arms], names=ARM_KEY)
+    counts = tidy.groupby(ARM_KEY)["status"].value_counts().unstack(fill_value=0)
+    counts = counts.reindex(index=index, columns=["ok", "failed", "unreadable"], fill_value=0)
+    out = pd.DataFrame({"group": [a.group for a in arms], "arm": [a.label for a in arms],
+                        "kind": [arm_kind(a) for a in arms]}, index=index)
     for k in factors:
         out[k] = [a.factors.get(k) for a in arms]
     out["jobs_ok"], out["jobs_failed"], out["jobs_unreadable"] = (counts["ok"], counts["failed"],
@@ -198,7 +213,7 @@ def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str
         rows = ok[ok["kind"] == kind] if "kind" in ok else ok.iloc[:0]
         if rows.empty:
             continue
-        g = rows.groupby("arm", sort=False)
+        g = rows.groupby(ARM_KEY, sort=False)
         for field, known in task_class(kind).categories.items():
             counts = g[field].value_counts().unstack(fill_value=0)
             for o in (*known, *sorted(set(counts.columns) - set(known))):
@@ -230,6 +245,11 @@ def summary_table(tidy: pd.DataFrame, arms: Sequence[Arm], factors: Sequence[str
     for col in [c for c in out.columns if counted and c.startswith(counted)]:
         out[col] = out[col].fillna(0).astype(int)
     return out.reset_index(drop=True)
+
+
+def summary_rows(summary: pd.DataFrame, group: str) -> pd.DataFrame:
+    """The summary's rows of one group, indexed by arm label."""
+    return summary[summary["group"] == group].set_index("arm")
 
 
 def _kinds(table: pd.DataFrame) -> list[str]:

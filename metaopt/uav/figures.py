@@ -7,7 +7,8 @@ that the run itself and the report draw them from the same data with the same co
   and its heading change per second against time, with the limits drawn;
 - ``convergence.png``: the plan at t = 0's best objective and violation against evaluations (after the
   paper's figure 6), :func:`metaopt.figures.convergence_figure`;
-- :func:`mission_animation` (``mission.gif`` with ``output.animation=true``): the mission second by second.
+- :func:`mission_animation` (``mission.gif`` with ``output.animation=true``): the mission second by second,
+  with the mission figure's legend.
 """
 
 from __future__ import annotations
@@ -225,9 +226,23 @@ def mission_figure(run: Run, panels: int = 3, title: str | None = None) -> Any:
 # --- animation -----------------------------------------------------------------------------------------
 
 
+def animation_figure(run: Run) -> tuple[Any, Any]:
+    """``(figure, map axes)`` of the animation: the map at t = 0 above, the legend of every aircraft, the
+    plan and the outcome below (laid out once, with the axes' labels, and kept while the map is redrawn
+    frame by frame)."""
+    handles = _legend_handles(run)
+    rows = math.ceil(len(handles) / 2)
+    fig, ax = plt.subplots(figsize=(5.6, 6.2 + 0.22 * rows))
+    draw_airspace(ax, run, 0.0)
+    ax.set_title(f"{mission_title(run)}\nt = 0.00 s", fontsize=8)
+    legend_below(fig, ax, ncol=2, handles=handles)
+    return fig, ax
+
+
 def mission_animation(run: Run, path: Path, max_frames: int = 120, fps: int = 8) -> Path:
     """A GIF of the mission (matplotlib.animation with the Pillow writer): one frame per recorded time
-    step (every k-th step when there are more than ``max_frames``), the last at the mission's end."""
+    step (every k-th step when there are more than ``max_frames``), the last at the mission's end, with
+    the mission figure's legend under the map."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     plans = run.plan_list()
@@ -237,7 +252,7 @@ def mission_animation(run: Run, path: Path, max_frames: int = 120, fps: int = 8)
     times = times[times < end - 1e-9]
     step = max(1, math.ceil(len(times) / max(1, max_frames - 1)))
     frames = [*times[::step].tolist(), end]
-    fig, ax = plt.subplots(figsize=(5.6, 6.2))
+    fig, ax = animation_figure(run)
 
     def draw(t: float) -> None:
         ax.clear()

@@ -8,6 +8,7 @@ replans table in :mod:`metaopt.uav.report`).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -18,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from metaopt.core import Budget, Optimizer
-from metaopt.problems.uav import PlanRecord, UavOnlinePathProblem
+from metaopt.problems.uav import PlanningModel, PlanOptions, PlanRecord, UavOnlinePathProblem
 from metaopt.registry import register_task
 from metaopt.task import Output, Task, num
 from metaopt.uav import metrics as mission_metrics
@@ -52,6 +53,11 @@ class MissionTask(Task):
     title = "Missions"
     metrics = mission_metrics.MISSION_METRICS
     categories = {"outcome": mission_metrics.OUTCOMES}
+    main_metric = "time_to_success_s"
+    # How the planner plans (its model, plan options, waypoints and replan period) is compared as arms on
+    # the same missions; the mission itself (scenario, time limit) is the problem.
+    arm_parameters = (*(f.name for f in dataclasses.fields(PlanningModel)),
+                      *(f.name for f in dataclasses.fields(PlanOptions)), "n_points", "control_period_s")
 
     def __init__(self, mission: UavOnlinePathProblem) -> None:
         self.mission = mission
