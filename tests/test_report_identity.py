@@ -487,3 +487,12 @@ def test_a_run_that_records_no_parameter_joins_the_problem_at_its_defaults(tmp_p
     ceiling = rep.tidy[rep.tidy.optimizer == "ceiling"]
     assert (ceiling.problem_params_source == "none").all() and "max_time_s" in ceiling.iloc[0].problem_defaults_assumed
     assert rep.pairwise[rep.pairwise.arm_a == "ceiling"].n_pairs.min() == 3
+
+
+def test_arm_by_optimizer_exports_the_same_functions(mixed, built, tmp_path):
+    """The issue's case: with --arm-by optimizer, rastrigin's runs went into sphere's file."""
+    rep, out = built
+    _quiet([mixed], tmp_path / "out", figures=False, arm_by=["optimizer"], ioh=tmp_path / "ioh")
+    ours = {p.relative_to(tmp_path / "ioh"): p.read_text() for p in (tmp_path / "ioh").rglob("*") if p.is_file()}
+    before = {p.relative_to(out / "ioh"): p.read_text() for p in (out / "ioh").rglob("*") if p.is_file()}
+    assert ours == before

@@ -182,7 +182,7 @@ def build_report(sweeps: Sequence[Path], out: Path, target_gap: float = 0.01,
                     _export(rep, tmp_ioh, ioh, echo)
         for msg in rep.warnings:
             echo(f"  warning: {msg}")
-        (tmp / "report.md").write_text(render(rep, sweeps, target_gap), encoding="utf-8")
+        (tmp / "report.md").write_text(render(rep, sweeps), encoding="utf-8")
     echo(f"  wrote {out / 'report.md'}")
     return rep
 
@@ -273,7 +273,7 @@ def _defaults_note(jobs: Sequence[JobRecord]) -> list[str]:
             + (f" and {len(keys) - 8} more" if len(keys) > 8 else "")]
 
 
-def render(rep: Report, sweeps: Sequence[Path], target_gap: float) -> str:
+def render(rep: Report, sweeps: Sequence[Path]) -> str:
     """``report.md``: provenance, the problems, the tables, the aggregates across problems, and the
     figures linked by relative path."""
     jobs = rep.jobs

@@ -52,13 +52,6 @@ from metaopt.report.tables import arm_kind  # noqa: E402
 GAP_FLOOR = 1e-12  # a gap of exactly 0 is drawn here on a log axis
 ABSOLUTE_PANELS = (1e1, 1e-2, 1e-5, 1e-8)  # the per-target ECDF panels of a declared optimum
 
-_slug = FileNames()
-
-
-def slug(label: str) -> str:
-    """A file-name-safe form of a label (shortened with a digest when long)."""
-    return _slug(label)
-
 
 def save(fig: Any, out: Path, name: str) -> str:
     """Write ``name``.png and ``name``.svg into ``out``; returns the PNG's file name."""

@@ -77,7 +77,7 @@ class FileNames:
 
 
 #: the longest label a figure shows in full (legends, tick labels, titles)
-MAX_SHOWN = 40
+MAX_SHOWN = 60
 
 
 def shown(label: str) -> str:

@@ -27,7 +27,9 @@ def replan_table(jobs: Sequence[JobRecord]) -> pd.DataFrame:
                 df["gap_to_bound"] = (df["paper_cost"].astype(float) - lb) / lb.abs()
         df.insert(0, "job", j.rel)
         df.insert(0, "sweep", str(j.sweep))
-        for i, k in enumerate(("group", "arm", "seed", "scenario_seed")):
-            df.insert(2 + i, k, j.config.get(k) if k not in ("group", "arm") else getattr(j, k))
+        for i, (k, v) in enumerate((("group", j.group), ("problem_identity", j.identity), ("arm", j.arm),
+                                    ("seed", j.config.get("seed")),
+                                    ("scenario_seed", j.config.get("scenario_seed")))):
+            df.insert(2 + i, k, v)
         parts.append(df)
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()

@@ -68,7 +68,7 @@ def success_figure(summary: pd.DataFrame, arms: Sequence[Arm], colours: Mapping[
         ax.text(i + 0.08, r + 0.02, f"{int(k)}/{int(n)}", ha="left", va="bottom", fontsize=8)
     ax.set_xticks(x, [shown(lab) for lab in rows.index])
     plt.setp(ax.get_xticklabels(), rotation=20, ha="right", fontsize=7)
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.12)  # room for the k/n above a full bar
     ax.set_ylabel("success rate")
     ax.set_title(f"missions that reached the target{on}\n(error bars: Wilson 95 % interval)", fontsize=10)
     ax.grid(alpha=0.3, axis="y")
