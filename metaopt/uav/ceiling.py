@@ -170,9 +170,14 @@ def _search_settings(settings: CeilingSettings, problem: str, max_time_s: float)
 
 
 def _meta(seed: int, problem: str, res: CeilingResult, key: dict[str, Any]) -> dict[str, Any]:
+    from metaopt.registry import problem_defaults
+
+    # the problem as a mission of it would record it (its planning settings are a planner's, unused here)
+    params = {**problem_defaults(problem), "max_time_s": float(key["max_time_s"])}
     return {
         "optimizer": "ceiling", "seed": int(seed), "scenario_seed": int(seed), "task": "mission",
-        "problem": problem,
+        "problem": problem, "problem_params": {k: list(v) if isinstance(v, tuple) else v
+                                               for k, v in params.items()},
         "found": bool(res.found), "ceiling_time_s": res.time_s,
         "ceiling": {**res.thoroughness(), "search_settings": key}, "machine": machine(),
     }
