@@ -374,3 +374,38 @@ def runtime_ecdf(runtimes: Sequence[float] | ArrayLike, budgets: ArrayLike) -> N
     if r.size == 0:
         return np.full(b.shape, np.nan)
     return np.searchsorted(r, b, side="right") / r.size
+
+
+# --- calibration of predicted probabilities -----------------------------------------------------------
+
+
+def brier_score(predicted: ArrayLike, outcome: ArrayLike) -> float:
+    """Mean squared difference between predicted probabilities and 0/1 outcomes (0 is perfect; always
+    predicting the base rate b scores b (1 - b)); ``nan`` with no pair."""
+    p = np.asarray(predicted, dtype=float)
+    y = np.asarray(outcome, dtype=float)
+    return float(np.mean((p - y) ** 2)) if p.size else math.nan
+
+
+def reliability_table(predicted: ArrayLike, outcome: ArrayLike,
+                      edges: Sequence[float] = (0.0, 0.01, 0.05, 0.1, 0.2, 0.5, 1.0),
+                      confidence: float = 0.95) -> list[dict[str, float]]:
+    """Predicted probability against observed frequency, bin by bin: for each bin ``[lo, hi)`` of the
+    predictions (the last bin includes 1) the count, the mean prediction, the observed rate of the
+    outcome and its Wilson interval. A calibrated predictor's observed rates fall within the intervals
+    around its mean predictions. Bins without a prediction are left out."""
+    p = np.asarray(predicted, dtype=float)
+    y = np.asarray(outcome, dtype=float)
+    rows = []
+    for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        last = i == len(edges) - 2
+        inside = (p >= lo) & ((p <= hi) if last else (p < hi))
+        n = int(inside.sum())
+        if not n:
+            continue
+        k = int(y[inside].sum())
+        low, high = wilson_interval(k, n, confidence)
+        rows.append({"bin_low": float(lo), "bin_high": float(hi), "n": n,
+                     "mean_predicted": float(p[inside].mean()), "observed": k / n,
+                     "observed_ci_low": low, "observed_ci_high": high})
+    return rows

@@ -147,9 +147,14 @@ class MissionTask(Task):
 
     @classmethod
     def report_tables(cls, jobs: Sequence[Any]) -> dict[str, pd.DataFrame]:
-        from metaopt.uav.report import replan_table
+        from metaopt.uav.report import calibration_table, replan_table
 
-        return {"replans.csv": replan_table(jobs)}
+        replans = replan_table(jobs)
+        tables = {"replans.csv": replans}
+        calibration = calibration_table(jobs, replans)
+        if not calibration.empty:  # plans that estimated their hit probability (threat_model=risk)
+            tables["calibration.csv"] = calibration
+        return tables
 
     @classmethod
     def report_figures(cls, arms: Sequence[Any], context: Any) -> list[tuple[str, str | None]]:
