@@ -6,8 +6,12 @@
 - :class:`UavOnlinePathProblem`: the receding-horizon mission (docs/problem.md section 6), set by
   :class:`MissionOptions`, :class:`PlanningModel` (:data:`PAPER_MODEL` is the paper's) and
   :class:`PlanOptions`.
+
+Importing the package pins numba's compilation target first (:mod:`.numerics`), so that every compiled
+function computes the same bits on every CPU.
 """
 
+from . import numerics  # noqa: F401  (first: before anything below compiles)
 from .mission import MissionResult, PlanRecord, UavOnlinePathProblem
 from .options import PAPER_MODEL, MissionOptions, PlanningModel, PlanOptions
 from .paper import paper_t0
