@@ -12,6 +12,7 @@ nav:
   - Results: results.md
   - Run files and reports: files.md
   - Performance: performance.md
+  - Reproducibility across CPUs: reproducibility.md
   - Extending (optimizers, problems, tuning, clusters): extending.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md

@@ -1,8 +1,9 @@
 """Reproducibility across CPUs: the speed of each numba target, and missions on emulated CPUs.
 
+    python benchmarks/bench_repro.py sources [--write-docs]
     python benchmarks/bench_repro.py kernels [--repeats 5] [--write-docs]
     python benchmarks/bench_repro.py missions [--machines A,B] [--missions A,B] [--numba pinned,host]
-                                              [--write-docs]
+                                              [--write-docs [--block NAME]]
 
 Numba's target, numpy's CPU dispatch, OpenBLAS's kernels and glibc's libm variants are all chosen when a
 process starts, so every setting runs in a fresh interpreter with the environment variables that
@@ -10,11 +11,12 @@ emulate it on this machine (an emulation can only take CPU features away, never 
 ``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES`` (numba's host CPU, which the package's pin overrides unless
 ``METAOPT_NUMBA_CPU=host``), ``NPY_DISABLE_CPU_FEATURES``, ``OPENBLAS_CORETYPE`` and ``GLIBC_TUNABLES``.
 
-``kernels`` times the compiled objective under each numba target, the targets taking turns repeat by
-repeat (each in its own process, with its own numba cache), and reports which targets compute the same
-bits. ``missions`` flies missions through the command line on each emulated machine, each with an empty
-numba cache, and compares the files they write. ``--write-docs`` rewrites the generated parts of
-docs/reproducibility.md.
+``sources`` evaluates the functions a mission may call on fixed arguments under each emulation and
+counts the results with other bits. ``kernels`` times the compiled objective under each numba target,
+the targets taking turns round by round (each in its own process, with its own numba cache), and
+reports which targets compute the same bits. ``missions`` flies missions through the command line on
+each emulated machine, each with an empty numba cache, and compares the files they write.
+``--write-docs`` rewrites the generated parts of docs/reproducibility.md.
 """
 
 from __future__ import annotations
@@ -54,6 +56,9 @@ MACHINES: dict[str, dict[str, str]] = {
     "glibc: no FMA": {"GLIBC_TUNABLES": GLIBC_NO_FMA},
     "AVX2 + FMA machine": {**NUMBA_HASWELL, "NPY_DISABLE_CPU_FEATURES": NPY_NO_AVX512,
                            "OPENBLAS_CORETYPE": "Haswell"},
+    "AVX2 + FMA machine with numba generic": {"NUMBA_CPU_NAME": "generic",
+                                          "NPY_DISABLE_CPU_FEATURES": NPY_NO_AVX512,
+                                          "OPENBLAS_CORETYPE": "Haswell"},
     "x86-64-v2 machine": {"NUMBA_CPU_NAME": "x86-64-v2", "NUMBA_CPU_FEATURES": "",
                           "NPY_DISABLE_CPU_FEATURES": NPY_V2, "OPENBLAS_CORETYPE": "Nehalem",
                           "GLIBC_TUNABLES": GLIBC_NO_FMA},
@@ -66,9 +71,11 @@ MISSIONS = {
     "iwpa s3": ["+optimizer=iwpa", "problem=paper", "scenario_seed=3", "seed=3"],
 }
 TARGETS: dict[str, dict[str, str]] = {
-    "x86-64-v2 (the pin)": {},
-    "generic": {"METAOPT_NUMBA_CPU": "host", "NUMBA_CPU_NAME": "generic"},
+    "generic (the pin)": {},
+    "x86-64-v2": {"METAOPT_NUMBA_CPU": "host", "NUMBA_CPU_NAME": "x86-64-v2", "NUMBA_CPU_FEATURES": ""},
     "x86-64-v3": {"METAOPT_NUMBA_CPU": "host", "NUMBA_CPU_NAME": "x86-64-v3", "NUMBA_CPU_FEATURES": ""},
+    "haswell": {"METAOPT_NUMBA_CPU": "host", **NUMBA_HASWELL},
+    "znver2": {"METAOPT_NUMBA_CPU": "host", "NUMBA_CPU_NAME": "znver2", "NUMBA_CPU_FEATURES": ""},
     "host": {"METAOPT_NUMBA_CPU": "host"},
 }
 _EMULATION_VARS = ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_CACHE_DIR", "NPY_DISABLE_CPU_FEATURES",
@@ -210,6 +217,83 @@ def functions(n: int = 200_000) -> list[str]:
     return lines
 
 
+# -- sources ---------------------------------------------------------------------------------------------
+SOURCE_EMULATIONS = {
+    "numpy: no AVX-512": {"NPY_DISABLE_CPU_FEATURES": NPY_NO_AVX512},
+    "numpy: x86-64-v2": {"NPY_DISABLE_CPU_FEATURES": NPY_V2},
+    "OpenBLAS: Haswell": {"OPENBLAS_CORETYPE": "Haswell"},
+    "glibc: no FMA": {"GLIBC_TUNABLES": GLIBC_NO_FMA},
+    "numba: host, not pinned": {"METAOPT_NUMBA_CPU": "host"},
+}
+
+
+def sources_worker(out: str) -> None:
+    """In a fresh process: the functions a mission may call, on fixed arguments, saved to ``out``."""
+    from metaopt.problems.uav import kernel_numba, numerics
+    from metaopt.problems.uav.kernel_numpy import EQUAL_STEP, ROBUST, CostParams
+
+    rng = np.random.default_rng(12345)
+    x, y = rng.uniform(-10.0, 10.0, 100_000), rng.uniform(-10.0, 10.0, 100_000)
+    pos, big = rng.uniform(1e-3, 1e4, 100_000), rng.uniform(-2e4, 2e4, 100_000)
+    pairs = big[:20_000].reshape(-1, 2, 2)
+    ties = rng.integers(0, 20, 5_000).astype(float)
+    scalars = big[:20_000]
+    prm = CostParams(EQUAL_STEP, ROBUST, 1200.0, 12000.0, 0.0, 0.0,
+                     np.array([[3000.0, 250.0, 800.0], [6000.0, -400.0, 600.0]]),
+                     np.array([[-100.0, 50.0], [80.0, -60.0]]), np.full((2, 60), 300.0), 200.0,
+                     np.array([0.0, 0.0, 1.0, 0.0]), 1e4, 0.0, True, 30.0, 100.0, 0.2, 0.3, 0.5,
+                     1.0, 1.0, 1.0)
+    Y = rng.uniform(-3000.0, 3000.0, (4_000, 9))
+    res = {
+        "np.sin": np.sin(big), "np.cos": np.cos(big), "np.arctan2": np.arctan2(y, x),
+        "np.arctan": np.arctan(x),
+        "np.exp": np.exp(x), "np.log": np.log(pos), "np.power": np.power(pos, 0.37), "np.tan": np.tan(x),
+        "np.hypot": np.hypot(big, y), "np.sqrt": np.sqrt(pos), "np.sum, np.cumsum": np.cumsum(big),
+        "a @ b, 2-vectors": np.array([a @ b for a, b in pairs]),
+        "A @ B, 60 x 60": big[:3600].reshape(60, 60) @ y[:3600].reshape(60, 60),
+        "np.linalg.norm(u, axis=-1)": np.linalg.norm(big.reshape(-1, 4), axis=-1),
+        "np.argsort with ties (order)": np.argsort(ties).astype(float),
+        "np.argsort(kind='stable') with ties": np.argsort(ties, kind="stable").astype(float),
+        "math.sin, math.cos": np.array([math.sin(v) + 0.5 * math.cos(v) for v in scalars]),
+        "math.atan2": np.array([math.atan2(a, b) for a, b in zip(y[:20_000], x[:20_000], strict=True)]),
+        "math.exp, math.log": np.array([math.exp(v) + math.log(w) for v, w in zip(x[:20_000], pos[:20_000],
+                                                                                 strict=True)]),
+        "numerics.cos_sin, cos_sin_deg": np.concatenate([*numerics.cos_sin(big), *numerics.cos_sin_deg(big)]),
+        "numerics.atan2": numerics.atan2(y, x),
+        "numerics.dot2": np.array([numerics.dot2(a, b) for a, b in pairs]),
+        "numba kernel (equal step, robust)": np.stack(kernel_numba.evaluate(Y, kernel_numba.prepare(prm))),
+        "rng.normal, rng.uniform": np.random.default_rng(7).normal(size=20_000),
+    }
+    np.savez(out, **{k.replace("/", "|"): v for k, v in res.items()})
+
+
+def sources() -> list[str]:
+    """Which functions give other bits under each emulation: share of arguments and largest gap in ulp."""
+    with tempfile.TemporaryDirectory() as d:
+        runs = {"this machine": {}, **SOURCE_EMULATIONS}
+        files = {}
+        for i, (name, env) in enumerate(runs.items()):
+            files[name] = str(Path(d) / f"{i}.npz")
+            subprocess.run([sys.executable, __file__, "_sources-worker", "--out", files[name]], check=True,
+                           capture_output=True, env=_env(env, {"NUMBA_CACHE_DIR": str(Path(d) / f"c{i}")}))
+        loaded = {k: dict(np.load(v)) for k, v in files.items()}
+    base = loaded.pop("this machine")
+    lines = ["| function | " + " | ".join(loaded) + " |", "|---|" + "---:|" * len(loaded)]
+    for key, ref in base.items():
+        cells = []
+        for other in loaded.values():
+            a, b = ref.ravel(), other[key].ravel()
+            diff = (a != b) & ~(np.isnan(a) & np.isnan(b))
+            if not diff.any():
+                cells.append("same")
+                continue
+            ulp = np.abs(a[diff].view(np.int64) - b[diff].view(np.int64)).max()
+            moved = "order" in key
+            cells.append(f"{diff.mean():.0%} moved" if moved else f"{diff.mean():.2%}, {ulp:,} ulp")
+        lines.append(f"| {key.replace('|', '/')} | " + " | ".join(cells) + " |")
+    return lines
+
+
 # -- missions --------------------------------------------------------------------------------------------
 def _digest(path: Path, drop: set[str] = frozenset()) -> str:  # type: ignore[assignment]
     rows = list(csv.reader(io.StringIO(path.read_text())))
@@ -232,26 +316,21 @@ def fly(args: list[str], env: dict[str, str]) -> dict:
                 "plans": _digest(run / "plans.csv", WALL_COLUMNS)}
 
 
-def missions(machines: list[str], names: list[str], modes: list[str]) -> list[str]:
-    lines = []
-    for mode in modes:
-        pin = "numba pinned to the baseline (the default)" if mode == "pinned" else \
-            "numba compiling for the (emulated) host CPU, `METAOPT_NUMBA_CPU=host` (as before the pin)"
-        lines += [f"**{pin}**", "",
-                  "| emulated machine | " + " | ".join(names) + " | same files as this machine |",
-                  "|---|" + "---|" * len(names) + "---:|"]
-        ref: dict[str, dict] = {}
-        for m in machines:
-            cells, same = [], 0
-            for name in names:
-                r = fly(MISSIONS[name], {**MACHINES[m], **NUMBA_MODES[mode]})
-                ref.setdefault(name, r)
-                identical = (r["trajectory"], r["plans"]) == (ref[name]["trajectory"], ref[name]["plans"])
-                same += identical
-                cells.append(f"{r['outcome']} {r['t']:.0f} s `{r['trajectory'][:6]}`")
-                print(f"{mode} | {m} | {name} | {r}", file=sys.stderr, flush=True)
-            lines.append(f"| {m} | " + " | ".join(cells) + f" | {same} of {len(names)} |")
-        lines.append("")
+def missions(machines: list[str], names: list[str], mode: str) -> list[str]:
+    """A table: each emulated machine's missions (outcome, terminal time, start of the trajectory's
+    hash), and how many wrote the same files as the first machine listed."""
+    lines = ["| emulated machine | " + " | ".join(names) + f" | same files as {machines[0]} |",
+             "|---|" + "---|" * len(names) + "---:|"]
+    ref: dict[str, dict] = {}
+    for m in machines:
+        cells, same = [], 0
+        for name in names:
+            r = fly(MISSIONS[name], {**MACHINES[m], **NUMBA_MODES[mode]})
+            ref.setdefault(name, r)
+            same += (r["trajectory"], r["plans"]) == (ref[name]["trajectory"], ref[name]["plans"])
+            cells.append(f"{r['outcome']} {r['t']:.0f} s `{r['trajectory'][:6]}`")
+            print(f"{mode} | {m} | {name} | {r}", file=sys.stderr, flush=True)
+        lines.append(f"| {m} | " + " | ".join(cells) + f" | {same} of {len(names)} |")
     return lines
 
 
@@ -266,17 +345,23 @@ def _write_docs(block: str, lines: list[str]) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("what", choices=["kernels", "missions", "_kernel-worker"])
+    ap.add_argument("what", choices=["sources", "kernels", "missions", "_kernel-worker", "_sources-worker"])
+    ap.add_argument("--out", help=argparse.SUPPRESS)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--machines", default=",".join(MACHINES))
     ap.add_argument("--missions", default=",".join(MISSIONS))
-    ap.add_argument("--numba", default="host,pinned", help="pinned, host or both")
+    ap.add_argument("--numba", default="host,pinned", help="pinned, host or both (one table each)")
     ap.add_argument("--write-docs", action="store_true")
+    ap.add_argument("--block", help="name of the generated block to rewrite (default: missions MODE)")
     args = ap.parse_args()
     if args.what == "_kernel-worker":
         kernel_worker(args.repeats)
         return
-    command = "python benchmarks/bench_repro.py " + " ".join(sys.argv[1:])
+    if args.what == "_sources-worker":
+        sources_worker(args.out)
+        return
+    command = "python benchmarks/bench_repro.py " + " ".join(
+        f'"{a}"' if " " in a else a for a in sys.argv[1:])
     choices = (("--machines", args.machines, MACHINES), ("--missions", args.missions, MISSIONS),
                ("--numba", args.numba, NUMBA_MODES))
     for option, value, allowed in choices:
@@ -284,19 +369,28 @@ def main() -> None:
         if bad:
             print(f"{option}: {bad[0]!r} is not one of {', '.join(allowed)}", file=sys.stderr)
             raise SystemExit(2)
-    lines = [machine_line(command.replace(" --write-docs", "")), ""]
-    if args.what == "kernels":
-        lines += ["Compiled objective, the paper's plan at t = 0 (`problem=paper`'s horizon and target "
-                  "model), one thread; each target in its own process, the targets taking turns "
-                  f"over {args.repeats} rounds.", "", *kernels(args.repeats), "",
-                  "The deterministic functions of `problems/uav/numerics.py` against what they replace "
-                  "(median of 3):", "", *functions()]
+    head = [machine_line(command.replace(" --write-docs", "")), ""]
+    outputs: list[tuple[str, list[str]]] = []
+    if args.what == "sources":
+        outputs.append(("sources", [
+            *head, "Each column: a fresh process with one emulation, against this machine's own settings; "
+            "the share of arguments whose result has other bits, and the largest difference in units in "
+            "the last place.", "", *sources()]))
+    elif args.what == "kernels":
+        outputs.append(("kernels", [
+            *head, "Compiled objective, the paper's plan at t = 0 (`problem=paper`'s horizon and target "
+            "model), one thread; each target in its own process, the targets taking turns over "
+            f"{args.repeats} rounds.", "", *kernels(args.repeats), "",
+            "The deterministic functions of `problems/uav/numerics.py` against what they replace "
+            "(median of 3):", "", *functions()]))
     else:
-        lines += missions(args.machines.split(","), args.missions.split(","), args.numba.split(","))
-    print("\n".join(lines))
-    if args.write_docs:
-        _write_docs(args.what, lines)
-
+        for mode in args.numba.split(","):
+            table = missions(args.machines.split(","), args.missions.split(","), mode)
+            outputs.append((args.block or f"missions {mode}", [*head, *table]))
+    for block, lines in outputs:
+        print("\n".join(lines))
+        if args.write_docs:
+            _write_docs(block, lines)
 
 if __name__ == "__main__":
     main()

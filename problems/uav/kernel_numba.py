@@ -11,6 +11,12 @@ threat model. What makes it fast:
   matters for the scouts' small batches) at a few microseconds;
 - ``cache=True``: the compiled code is kept on disk, so only the first run on a machine compiles.
 
+Compiled, like every numba function of the package, for the baseline CPU that :mod:`.numerics` pins
+before anything compiles: the same machine code, hence the same bits, on every CPU (but for the heading
+kernel's cosine and sine of the start heading, which call libm: docs/reproducibility.md), and cache
+entries that any machine can load (numba keys them by target). ``contract`` in the fast-math flags is inert
+there (the baseline has no FMA); it matters only when ``METAOPT_NUMBA_CPU=host`` lifts the pin.
+
 The literal cost reuses the clamped threat term: it is finite only where every constrained d > r, and the
 problem guarantees ``distance_floor_m < r``, so the clamp is inactive there.
 """

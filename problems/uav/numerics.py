@@ -5,10 +5,11 @@ mission amplifies any last-bit difference into another flight (docs/reproducibil
 measurements). Three layers pick their code by the CPU they run on:
 
 - numba compiles for the host CPU by default, so a kernel with ``fastmath`` contraction uses fused
-  multiply-adds where the CPU has them. Importing this package therefore pins numba's target to a
-  baseline CPU without FMA (:data:`BASELINE_CPU`, no extra features) before anything is compiled, for
-  every numba function of the process, present and future. The on-disk cache keys each entry by the
-  target (numba's ``magic_tuple``), so entries of other targets are never loaded in its place.
+  multiply-adds where the CPU has them. Importing this package therefore pins numba's target to the
+  architecture's baseline (:data:`BASELINE_CPU`, no extra features: on x86-64, SSE2 without FMA)
+  before anything is compiled, for every numba function of the process, present and future. The
+  on-disk cache keys each entry by the target (numba's ``magic_tuple``), so entries of other targets
+  are never loaded in its place.
 - numpy dispatches some float64 functions by CPU: on AVX-512 machines ``arctan2``, ``arctan``, ``exp``,
   ``log``, ``power`` and more use SVML, elsewhere other code; OpenBLAS picks its kernels by CPU too (a
   1-D ``a @ b`` is a BLAS dot product). Neither can be switched once numpy is loaded.
@@ -37,9 +38,21 @@ from typing import Any, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-# x86-64-v2 (SSE4.2, no AVX, no FMA) is what numpy 2 requires of the CPU anyway, so the pinned code runs
-# wherever the package does; elsewhere (arm64) LLVM's generic model of the architecture.
-BASELINE_CPU = "x86-64-v2" if platform.machine().lower() in ("x86_64", "amd64") else "generic"
+
+def _umath() -> Any:
+    try:
+        from numpy._core import _multiarray_umath as mu
+    except ImportError:  # numpy < 2
+        from numpy.core import _multiarray_umath as mu  # type: ignore[no-redef]
+    return mu
+
+
+X86 = platform.machine().lower() in ("x86_64", "amd64")
+# LLVM's generic model of the architecture, with none of the host's features: on x86-64 that is SSE2
+# without FMA, which every x86-64 CPU runs. x86-64-v2 computes the same bits and was not faster here
+# (docs/reproducibility.md); arm64's generic model has FMA, so there contraction still fuses, the same
+# way on every arm64 CPU.
+BASELINE_CPU = "generic"
 ENV_SWITCH = "METAOPT_NUMBA_CPU"
 _SWITCH_VALUES = ("baseline", "host")
 
@@ -82,7 +95,7 @@ _ATAN_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792
            -1.228866684490136173410e2, -6.485021904942025371773e1)
 _ATAN_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
            4.853903996359136964868e2, 1.945506571482613964425e2)
-# pi/4 in three parts (their sum is pi/4 to about 160 bits), for the reduction of radians
+# pi/4 in three parts (their sum is pi/4 to about 100 bits), for the reduction of radians
 _DP1, _DP2, _DP3 = 7.85398125648498535156e-1, 3.77489470793079817668e-8, 2.69515142907905952645e-15
 _FOUR_OVER_PI = 1.27323954473516268615
 _DEG_TO_RAD = math.pi / 180.0
@@ -261,10 +274,7 @@ def _compiled_code_probe() -> dict[str, Any]:
 
 
 def _numpy_dispatch() -> dict[str, Any]:
-    try:
-        from numpy._core import _multiarray_umath as mu
-    except ImportError:  # numpy < 2
-        from numpy.core import _multiarray_umath as mu  # type: ignore[no-redef]
+    mu = _umath()
     features = mu.__cpu_features__
     dispatch = list(mu.__cpu_dispatch__)
     return {
@@ -277,16 +287,16 @@ def _numpy_dispatch() -> dict[str, Any]:
 
 
 def _blas() -> dict[str, Any]:
+    """The BLAS libraries loaded (numpy's and scipy's each bring an OpenBLAS) and the kernel each chose."""
+    core = os.environ.get("OPENBLAS_CORETYPE")
     try:
         from threadpoolctl import threadpool_info
     except ImportError:
-        return {"kernel": None, "note": "threadpoolctl is not installed"}
-    for lib in threadpool_info():
-        if lib.get("user_api") == "blas":
-            return {"library": lib.get("internal_api"), "version": lib.get("version"),
-                    "kernel": lib.get("architecture"), "threads": lib.get("num_threads"),
-                    "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE")}
-    return {"kernel": None, "note": "no BLAS library loaded"}
+        return {"libraries": None, "note": "threadpoolctl is not installed", "OPENBLAS_CORETYPE": core}
+    libs = [{"library": lib.get("internal_api"), "version": lib.get("version"),
+             "kernel": lib.get("architecture"), "file": os.path.basename(lib.get("filepath", ""))}
+            for lib in threadpool_info() if lib.get("user_api") == "blas"]
+    return {"libraries": libs, "OPENBLAS_CORETYPE": core}
 
 
 def _libm(host_features: str) -> dict[str, Any]:
@@ -302,16 +312,25 @@ def _libm(host_features: str) -> dict[str, Any]:
 
 def numeric_settings(probe: bool = True) -> dict[str, Any]:
     """The numeric settings in force in this process, JSON-ready: numba's target (pinned or not, CPU
-    name and features, and with ``probe`` what its code does: FMA contraction, vector width), numpy's
-    CPU dispatch in use, the BLAS kernel and libm. ``probe`` compiles a tiny function once per process
-    (a fraction of a second)."""
+    name and features, whether it has FMA, and with ``probe`` what its code does: FMA contraction,
+    widest vectors), numpy's CPU dispatch in use, the BLAS kernels and libm. ``probe`` compiles a tiny
+    function once per process: about 0.5 s on a loaded two-core machine with numba already in use,
+    where the report without it takes a few tens of milliseconds."""
     import llvmlite
     import llvmlite.binding as ll
     import numba
     from numba.core import config
 
     host_features = ll.get_host_cpu_features().flatten()
-    features = host_features if config.CPU_FEATURES is None else config.CPU_FEATURES
+    try:  # what the code generator was built with, if it exists (numba's own attribute)
+        from numba.core.registry import cpu_target
+
+        built = vars(cpu_target).get("_toplevel_target_context")
+        features = built.codegen()._tm_features if built is not None else None
+    except AttributeError:
+        features = None
+    if features is None:
+        features = host_features if config.CPU_FEATURES is None else config.CPU_FEATURES
     nb: dict[str, Any] = {
         "version": numba.__version__,
         "llvmlite": llvmlite.__version__,
@@ -323,6 +342,10 @@ def numeric_settings(probe: bool = True) -> dict[str, Any]:
         "target_features": [f[1:] for f in features.split(",") if f.startswith("+")],
         "host_cpu": ll.get_host_cpu_name(),
     }
+    enabled = set(nb["target_features"])
+    # whether the target has fused multiply-add (known when pinned or with explicit features)
+    nb["fma_in_target"] = (False if _PIN["pinned"] and X86
+                           else bool(enabled & {"fma", "fma4", "avx512f"}) if enabled else None)
     if probe:
         nb.update(_compiled_code_probe())
     return {"numba": nb, "numpy": _numpy_dispatch(), "blas": _blas(), "libm": _libm(host_features)}
