@@ -247,7 +247,8 @@ def sources_worker(out: str) -> None:
     res = {
         "np.sin": np.sin(big), "np.cos": np.cos(big), "np.arctan2": np.arctan2(y, x),
         "np.arctan": np.arctan(x),
-        "np.exp": np.exp(x), "np.log": np.log(pos), "np.power": np.power(pos, 0.37), "np.tan": np.tan(x),
+        "np.exp": np.exp(x), "np.log": np.log(pos), "np.power (an array ** a float)": pos ** 0.37,
+        "np.tan": np.tan(x),
         "np.hypot": np.hypot(big, y), "np.sqrt": np.sqrt(pos), "np.sum, np.cumsum": np.cumsum(big),
         "a @ b, 2-vectors": np.array([a @ b for a, b in pairs]),
         "A @ B, 60 x 60": big[:3600].reshape(60, 60) @ y[:3600].reshape(60, 60),
@@ -258,6 +259,7 @@ def sources_worker(out: str) -> None:
         "math.atan2": np.array([math.atan2(a, b) for a, b in zip(y[:20_000], x[:20_000], strict=True)]),
         "math.exp, math.log": np.array([math.exp(v) + math.log(w) for v, w in zip(x[:20_000], pos[:20_000],
                                                                                  strict=True)]),
+        "math.exp(k / 200), k = 1..200 (IWPA's step)": np.array([math.exp(k / 200) for k in range(1, 201)]),
         "numerics.cos_sin, cos_sin_deg": np.concatenate([*numerics.cos_sin(big), *numerics.cos_sin_deg(big)]),
         "numerics.atan2": numerics.atan2(y, x),
         "numerics.dot2": np.array([numerics.dot2(a, b) for a, b in pairs]),
