@@ -87,8 +87,12 @@ class MissionTask(Task):
             reference = lower_bound_reference()
         result = self.mission.run(optimizer, budget, seed=seed, scenario_seed=scenario_seed,
                                   on_plan=_log_plan, reference=reference)
+        from metaopt.problems.uav.numerics import numeric_settings
+
+        # what the mission's arithmetic was compiled and dispatched for (docs/reproducibility.md)
         summary = run_files.write_mission(out_dir, result, self.mission.scenario,
-                                          {**meta, "mission_wall_s": time.perf_counter() - t0})
+                                          {**meta, "mission_wall_s": time.perf_counter() - t0,
+                                           "numerics": numeric_settings(probe=False)})
         log.info("%s: %s at t=%.1f s after %d replans, %d evaluations, min clearance %s m, max turn %.1f deg",
                  meta.get("optimizer"), result.outcome, result.terminal_time_s, result.replans,
                  result.evaluations, summary["min_threat_clearance_m"], result.max_turn_deg)
