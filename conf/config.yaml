@@ -22,7 +22,8 @@ reference:
   lower_bound: false  # true: the convex lower bound of every replan goes into plans.csv (docs/convex.md)
 
 output:
-  plots: true
+  plots: null       # the run's figures: null draws them in a single run, not in a sweep's jobs
+                    # (python -m metaopt.app.draw SWEEP_DIR draws them later); true or false forces
   plans_shown: 3    # map panels of mission.png (t = 0, ..., the end)
   animation: false  # true: also mission.gif, the mission second by second (matplotlib + Pillow)
 

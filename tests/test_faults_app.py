@@ -339,13 +339,17 @@ def test_tuning_sweeps_check_both_ends_of_every_interval():
     assert expand.sweep_size(master) == 40  # n_trials
 
 
-def test_representatives_cover_every_config_and_every_seed_value():
+def test_representatives_cover_every_config_and_leave_literal_seeds_to_a_number_check():
     jobs = expand.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(10)", "scenario_seed=0,1"]))
     reps = expand.representatives(jobs)
-    assert len(jobs) == 40 and len(reps) < 15
+    assert len(jobs) == 40 and len(reps) == 2  # one per config: the seeds are plain integers
     assert {j[0] for j in reps} == {"+optimizer=wpa", "+optimizer=iwpa"}
-    assert {o for j in reps for o in j if o.startswith(("seed=", "scenario_seed="))} == \
-        {o for j in jobs for o in j if o.startswith(("seed=", "scenario_seed="))}
+    assert expand.check_literal_seeds(jobs) is None
+    # a seed that is not a plain integer is composed with the others (Hydra then checks its type)
+    odd = [["+optimizer=de", "seed=0"], ["+optimizer=de", "seed=abc"], ["+optimizer=de", "seed=1"]]
+    assert expand.representatives(odd) == odd[:2]
+    bad = expand.check_literal_seeds([["+optimizer=de", "seed=0"], ["+optimizer=de", "scenario_seed=-3"]])
+    assert bad.startswith("scenario_seed=-3: seeds must be integers >= 0") and "\n" not in bad
 
 
 def test_sweep_log_lines_and_an_unwritable_log(tmp_path):

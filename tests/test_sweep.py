@@ -72,7 +72,9 @@ def test_progress_bar_sweep_log_and_resume(tmp_path: Path) -> None:
     states = bar_states(first.stderr)
     assert states[-1].startswith("sweep: 100%") and "4/4" in states[-1]
     assert "finished=4, failed=0, skipped=0" in states[-1]
-    assert any("<" in s and "4/4" not in s and "finished=" in s for s in states)  # an ETA while running
+    running = [s for s in states if "finished=" in s and "/4" in s and not s.startswith(("sweep:   0%",
+                                                                                         "sweep: 100%"))]
+    assert all("<" in s for s in running)  # an ETA while running (drawn at most every 2 s off a terminal)
     assert f"sweep {sweep}: 4 jobs ended in" in first.stdout
     assert "4 finished, 0 failed, 0 skipped" in first.stdout
     rows = log_lines(sweep)

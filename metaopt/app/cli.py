@@ -1,9 +1,10 @@
 """``python -m metaopt``: the Hydra entry point, with user errors reported in one line.
 
-Before Hydra starts, the config is composed and every object built once, so that a bad name or value
-exits with status 2 and one line on stderr, with nothing written. A sweep (``-m``) gets the same for
-every job's config (:func:`metaopt.app.expand.job_overrides`) before any job is launched, and a folder that
-cannot be written is named before anything runs.
+The config is composed once and every object built before anything is written
+(:mod:`metaopt.app.launch`), so that a bad name or value exits with status 2 and one line on stderr, with
+nothing written; a single run then runs the job it built. A sweep (``-m``) gets the same for every job's
+config (:func:`metaopt.app.expand.job_overrides`) before any job is launched, and a folder that cannot be
+written is named before anything runs.
 
 This module is imported in every process that runs a job (Hydra's launchers pickle the task function
 by reference to it), which installs the guard of the jobs' setup (:func:`metaopt.app.guard.install`).
@@ -11,8 +12,8 @@ by reference to it), which installs the guard of the jobs' setup (:func:`metaopt
 
 from __future__ import annotations
 
+import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,10 +22,11 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from metaopt.app import expand, guard, plugins, progress
-from metaopt.app.errors import cannot_write, hydra_message, one_line
+from metaopt.app import guard, launch, plugins, progress
+from metaopt.app.errors import cannot_write, one_line
 from metaopt.app.errors import fail as _fail
-from metaopt.app.job import JobFailed, already_done, config_hash, write_error
+from metaopt.app.job import Job, JobFailed, already_done, config_hash, write_error
+from metaopt.app.launch import writable  # noqa: F401  (part of this module's interface)
 from metaopt.app.schema import register_configs
 from metaopt.core import ConfigError
 
@@ -32,8 +34,9 @@ CONFIG_MODULE = "metaopt.conf"
 guard.install()
 
 
-@hydra.main(version_base="1.3", config_path="pkg://" + CONFIG_MODULE, config_name="config")
-def _hydra_main(cfg: DictConfig) -> Any:
+def _task(cfg: DictConfig, job: Job | None = None) -> Any:
+    """The task function of every job: ``cfg`` is the job's composed config (without ``hydra``);
+    ``job`` the job already built from it (a single run), else it is built here."""
     from metaopt.app.job import build_job, run_job
     from metaopt.registry import task_for
     from metaopt.task import log
@@ -59,7 +62,7 @@ def _hydra_main(cfg: DictConfig) -> Any:
             summary = {**done, "skipped": True}
             record("skipped", "already done")
         else:
-            job = build_job(cfg)
+            job = job if job is not None else build_job(cfg, multirun=multirun)
             job.meta["config_hash"] = digest
             (out_dir / "error.txt").unlink(missing_ok=True)
             summary = run_job(job, out_dir)
@@ -77,6 +80,11 @@ def _hydra_main(cfg: DictConfig) -> Any:
         if not multirun:
             raise
         raise _job_failed(out_dir, num, e, record) from None
+
+
+# Command lines with Hydra's own flags (--help, --cfg, --info, ...) go through Hydra's entry point.
+_hydra_main = hydra.main(version_base="1.3", config_path=launch.CONFIG_PATH,
+                         config_name=launch.CONFIG_NAME)(_task)
 
 
 def _returned(cfg: DictConfig, summary: dict[str, Any]) -> Any:
@@ -124,11 +132,13 @@ def _task_args(argv: list[str]) -> list[str] | None:
     return None if any(a.startswith("-") for a in rest) else rest
 
 
-def _check_optimizer_names(argv: list[str]) -> None:
-    """Name a wrong ``+optimizer=NAME`` in one line, in single runs and sweeps alike."""
+def _check_names(argv: list[str]) -> None:
+    """Name a wrong ``+optimizer=NAME`` or ``problem=NAME`` in one line, with the closest registered name
+    and the way to register one's own, in single runs and sweeps alike."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from metaopt.registry import available
+    from metaopt.app.errors import unknown_name
+    from metaopt.registry import available, available_problems
 
     parser = OverridesParser.create()
     for arg in argv:
@@ -138,111 +148,60 @@ def _check_optimizer_names(argv: list[str]) -> None:
             (o,) = parser.parse_overrides([arg])
         except Exception:  # a flag's value (--cfg hydra) or a syntax error: Hydra will say
             continue
-        if o.key_or_group != "optimizer":
+        if o.key_or_group not in ("optimizer", "problem") or o.is_delete():
             continue
+        if o.key_or_group == "problem" and o.is_add():
+            continue  # +problem=...: Hydra says the group is already there
         if o.is_sweep_override():
+            if not o.is_discrete_sweep():
+                continue  # a glob: Hydra expands it from the registered names themselves
             values = list(o.sweep_string_iterator())
         else:
             values = [o.get_value_element_as_str()]
+        names = available() if o.key_or_group == "optimizer" else available_problems()
         for v in values:
-            if v not in available():
-                _fail(f"optimizer={v!r} is not registered; available: {', '.join(available())}")
+            if v not in names:
+                _fail(unknown_name(o.key_or_group, v, names))
 
 
-def _compose(overrides: list[str], argv: list[str], run_mode: RunMode = RunMode.RUN,
-             hydra_config: bool = False) -> DictConfig:
-    from hydra import compose
-    from hydra.core.global_hydra import GlobalHydra
+def _sweeps_group(argv: list[str], group: str) -> bool:
+    """Whether the command line sweeps over the config group ``group`` (``problem=a,b``, a glob...)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    try:
-        if run_mode == RunMode.MULTIRUN:
-            gh = GlobalHydra.instance().hydra
-            assert gh is not None
-            return gh.compose_config("config", overrides, run_mode=RunMode.MULTIRUN,
-                                     with_log_configuration=False)
-        return compose(config_name="config", overrides=overrides, return_hydra_config=hydra_config)
-    except Exception as e:
-        _fail(hydra_message(e, argv))
-
-
-def _check_folder(cfg: DictConfig, key: str) -> None:
-    """A one-line error, before anything runs, when ``hydra.<key>`` cannot be written."""
-    from omegaconf import OmegaConf
-
-    try:
-        folder = Path(str(OmegaConf.select(cfg, f"hydra.{key}")))
-    except Exception:  # an interpolation only Hydra's run can resolve: Hydra will report it
-        return
-    reason = writable(folder)
-    if reason is not None:
-        _fail(f"hydra.{key}={folder}: cannot be written ({reason})")
-
-
-def _prevalidate(overrides: list[str]) -> None:
-    from hydra import initialize_config_module
-
-    from metaopt.app.job import build_job
-
-    with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
-        cfg = _compose(overrides, overrides, hydra_config=True)
-        try:
-            build_job(cfg)
-        except ConfigError as e:
-            _fail(str(e))
-        _check_folder(cfg, "run.dir")
-
-
-def _prevalidate_sweep(args: list[str]) -> None:
-    """Compose and build every job of the sweep (one per distinct config but the seeds, plus one per
-    seed value: :func:`metaopt.app.expand.representatives`) before it is launched."""
-    from hydra import initialize_config_module
-
-    from metaopt.app.job import build_job
-
-    with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
-        master = _compose(args, args, RunMode.MULTIRUN)
-        try:
-            jobs = expand.job_overrides(master)
-        except Exception as e:
-            _fail(hydra_message(e, args))
-        for job in expand.representatives(jobs):
-            cfg = _compose(job, job)
+    parser = OverridesParser.create()
+    for arg in argv:
+        if arg.lstrip("+~").startswith(f"{group}="):
             try:
-                build_job(cfg)
-            except ConfigError as e:
-                _fail(f"{e} (in the sweep's job {' '.join(job)})")
-        _check_folder(master, "sweep.dir")
+                (o,) = parser.parse_overrides([arg])
+            except Exception:  # Hydra will name the syntax error
+                continue
+            if o.is_sweep_override():
+                return True
+    return False
 
 
-def _multirun_optimizer_overrides(argv: list[str]) -> list[str]:
-    """In a sweep, ``optimizer.X=V`` becomes ``++optimizer.X=V``.
+def _sweep_overrides(argv: list[str]) -> list[str]:
+    """In a sweep, ``optimizer.X=V`` becomes ``++optimizer.X=V``, and so does ``problem.X=V`` when the
+    command line sweeps over problems.
 
-    Hydra composes a sweep's master config before any job adds the swept ``+optimizer`` group, so a
-    plain override of one of its keys fails there. ``++`` defers the check to each job, where the
-    structured schema still types the value and :func:`metaopt.make` still rejects an unknown name.
+    Hydra composes a sweep's master config before any job adds the swept ``+optimizer`` group (and with
+    the default problem when the problems are swept), so a plain override of one of their keys fails
+    there. ``++`` defers the check to each job, where the structured schema still types the value and
+    the job still rejects a key its optimizer or problem does not have (in one line, before the sweep is
+    launched: :func:`metaopt.app.launch.sweep`).
     """
     if not _is_multirun(argv):
         return argv
-    return ["++" + a if a.startswith("optimizer.") else a for a in argv]
+    prefixes = ("optimizer.", "problem.") if _sweeps_group(argv, "problem") else ("optimizer.",)
+    return ["++" + a if a.startswith(prefixes) else a for a in argv]
 
 
-def writable(path: Path) -> str | None:
-    """Why files cannot be created in directory ``path`` (it need not exist yet), or None. Probes with a
-    temporary file, so permissions, read-only file systems and files in the way all count (as root too);
-    nothing is left behind."""
-    p = path
-    while not p.exists():
-        if p.parent == p:
-            break
-        p = p.parent
-    if not p.is_dir():
-        return f"{p} is not a directory"
-    try:
-        with tempfile.TemporaryFile(dir=p):
-            pass
-    except OSError as e:
-        return f"{p}: {e.strerror or e}"
-    return None
+def _git_commit_for_jobs() -> None:
+    """Look the checkout's commit up once for every job of this command (jobs in other processes read
+    it from the environment: :func:`metaopt.machine.git_commit`)."""
+    from metaopt.machine import GIT_COMMIT_ENV, git_commit
+
+    os.environ.setdefault(GIT_COMMIT_ENV, git_commit())
 
 
 def main() -> None:
@@ -254,15 +213,18 @@ def main() -> None:
     except ConfigError as e:  # a registration the registry refuses (a taken name)
         _fail(f"{plugins.PLUGINS_ENV}: {one_line(e)}")
     register_configs()
-    sys.argv[1:] = _multirun_optimizer_overrides(sys.argv[1:])
+    sys.argv[1:] = _sweep_overrides(sys.argv[1:])
     argv = sys.argv[1:]
-    _check_optimizer_names(argv)
+    _check_names(argv)
     if _is_multirun(argv):
         args = _task_args(argv)
         if args is not None:
-            _prevalidate_sweep(args)
+            _git_commit_for_jobs()
+            launch.sweep(args, _task)
+            return
     else:
         plain = _overrides(argv)
         if plain is not None:
-            _prevalidate(plain)
+            launch.run(plain, _task)
+            return
     _hydra_main()

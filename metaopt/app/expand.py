@@ -51,16 +51,42 @@ def sweep_size(master: DictConfig) -> int:
     return len(job_overrides(master))
 
 
+def _literal_seed(override: str) -> int | None:
+    """The value of a seed override written as a plain integer (``seed=7``), else None."""
+    value = override.split("=", 1)[1].strip() if "=" in override else ""
+    try:
+        return int(value, 10)
+    except ValueError:
+        return None
+
+
+def _is_seed(override: str) -> bool:
+    return override.lstrip("+~").split("=")[0] in SEED_KEYS
+
+
+def check_literal_seeds(jobs: Sequence[Sequence[str]]) -> str | None:
+    """The one-line error of the first seed override written as a negative integer, else None. Seeds
+    written as plain integers need no composition to be checked (any integer >= 0 works with any
+    config), so :func:`representatives` leaves them out."""
+    for job in jobs:
+        for o in job:
+            if _is_seed(o):
+                value = _literal_seed(o)
+                if value is not None and value < 0:
+                    return f"{o}: seeds must be integers >= 0 (in the sweep's job {' '.join(job)})"
+    return None
+
+
 def representatives(jobs: Sequence[Sequence[str]]) -> list[list[str]]:
     """The jobs to compose and build so that every job's config is checked: one per distinct set of
-    overrides other than the seeds, and one more for each seed value not met yet (a seed is checked on
-    its own: any non-negative integer works with any config)."""
+    overrides other than the seeds, and one more for each seed value not met yet that is not a plain
+    integer (those are checked by :func:`check_literal_seeds`, without composing anything)."""
     seen_rest: set[tuple[str, ...]] = set()
     seen_seeds: set[str] = set()
     out = []
     for job in jobs:
-        rest = tuple(o for o in job if o.lstrip("+~").split("=")[0] not in SEED_KEYS)
-        seeds = [o for o in job if o not in rest]
+        rest = tuple(o for o in job if not _is_seed(o))
+        seeds = [o for o in job if _is_seed(o) and _literal_seed(o) is None]
         if rest not in seen_rest or any(s not in seen_seeds for s in seeds):
             out.append(list(job))
             seen_rest.add(rest)

@@ -6,7 +6,6 @@ one place this package reaches into Hydra's internals.
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 from collections.abc import Callable
@@ -20,9 +19,10 @@ from metaopt.app.errors import one_line
 from metaopt.app.job import JobFailed, write_error
 from metaopt.app.progress import record_job
 
+#: Where Hydra's ``run_job`` is called from: Hydra's own module first (a launcher imported after the guard
+#: is installed takes the guarded function from there), then every module that may have imported it
+#: before: a single run, Hydra's basic launcher and each launcher plug-in. A new launcher is one line.
 _LAUNCHER_MODULES = (
-    # Hydra's plugin scan executes the launcher modules again, which then import run_job afresh from
-    # hydra.core.utils: so the guard is installed there first, and in the modules already imported.
     "hydra.core.utils",
     "hydra._internal.hydra",  # a single run
     "hydra._internal.core_plugins.basic_launcher",
@@ -77,12 +77,15 @@ def _failed_setup(config: DictConfig, exc: Exception) -> JobReturn:
 
 
 def install() -> None:
-    """Wrap ``run_job`` in every launcher module that is installed (idempotent; see the module
-    docstring). Called when :mod:`metaopt.app.cli` is imported, which happens in every process that runs a
-    job of ours (a worker unpickles the task function from there)."""
+    """Wrap ``run_job`` in Hydra's module and in every launcher module already imported (idempotent; see
+    the module docstring). Called when :mod:`metaopt.app.cli` is imported, which happens in every process
+    that runs a job of ours (a worker unpickles the task function from there, after the launcher module
+    that calls it). Nothing is imported here: a launcher module imported later (Hydra's plug-in scan runs
+    them again, a sweep imports its launcher when it starts) takes ``run_job`` from ``hydra.core.utils``,
+    wrapped by then."""
+    import hydra.core.utils  # noqa: F401  (imported by hydra itself in any case)
+
     for name in _LAUNCHER_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ImportError:
-            continue
-        module.run_job = _guarded(module.run_job)  # type: ignore[attr-defined]
+        module = sys.modules.get(name)
+        if module is not None and hasattr(module, "run_job"):
+            module.run_job = _guarded(module.run_job)  # type: ignore[attr-defined]

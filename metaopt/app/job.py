@@ -6,6 +6,7 @@ job whose ``result.json`` was made from the same config) and ``error.txt`` when 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -18,7 +19,7 @@ from hydra.errors import CompactHydraException
 from omegaconf import DictConfig, OmegaConf
 
 from metaopt import registry
-from metaopt.app.errors import one_line
+from metaopt.app.errors import one_line, unknown_key
 from metaopt.core import Budget, ConfigError, Optimizer
 from metaopt.runs import run_meta
 from metaopt.task import Output, Task, task_of
@@ -53,6 +54,11 @@ def build_optimizer(cfg: DictConfig) -> tuple[str, Optimizer]:
     params = OmegaConf.to_container(cfg.optimizer, resolve=True)
     assert isinstance(params, dict)
     name = params.pop("name")
+    allowed = [f.name for f in dataclasses.fields(registry.optimizer_class(name))
+               if f.init and f.name != "constraint_rule"]
+    for key in params:  # a key the schema did not have (a sweep's ++optimizer.KEY)
+        if key not in allowed:
+            raise ConfigError(unknown_key("optimizer", key, f"optimizer {name!r}", allowed))
     try:
         return name, registry.make(name, constraint_rule=cfg.constraint_rule, **params)
     except ConfigError as e:
@@ -68,6 +74,10 @@ def build_task(problem_cfg: DictConfig) -> tuple[str, dict[str, Any], Task]:
     params = OmegaConf.to_container(problem_cfg, resolve=True)
     assert isinstance(params, dict)
     name = params.pop("name")
+    allowed = registry.problem_parameters(name)
+    for key in params:  # a key the schema did not have (a sweep's ++problem.KEY)
+        if key not in allowed:
+            raise ConfigError(unknown_key("problem", key, f"problem {name!r}", allowed))
     try:
         built = registry.make_problem(name, **params)
     except ConfigError as e:
@@ -104,8 +114,9 @@ def _budget(cfg: DictConfig) -> tuple[Budget, dict[str, Any]]:
     return budget, recorded
 
 
-def build_job(cfg: DictConfig) -> Job:
-    """Turn a composed config into objects; raises :class:`ConfigError` with a one-line message."""
+def build_job(cfg: DictConfig, multirun: bool = False) -> Job:
+    """Turn a composed config into objects; raises :class:`ConfigError` with a one-line message.
+    ``multirun``: the job is one of a sweep's (``output.plots: null`` then draws nothing)."""
     name, optimizer = build_optimizer(cfg)
     problem_name, problem_params, task = build_task(cfg.problem)
     try:
@@ -136,7 +147,9 @@ def build_job(cfg: DictConfig) -> Job:
     o = cfg.output
     if int(o.plans_shown) < 1:
         raise ConfigError(f"output.plans_shown={o.plans_shown}: must be a positive integer")
-    output = Output(bool(o.plots), int(o.plans_shown), bool(o.animation))
+    # Figures cost about as much as a small job: a sweep's are drawn on demand (metaopt.app.draw).
+    plots = (not multirun) if o.plots is None else bool(o.plots)
+    output = Output(plots, int(o.plans_shown), bool(o.animation))
     return Job(task, optimizer, budget, int(cfg.seed), int(cfg.scenario_seed), meta, output=output,
                tune_metric=metric, tune_lower_bound=lower_bound)
 

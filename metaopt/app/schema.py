@@ -46,10 +46,11 @@ class ReferenceConfig:
 
 @dataclass
 class OutputConfig:
-    """Figures of a run: ``plots`` (mission.png, convergence.png), ``plans_shown`` (map panels of
-    mission.png), ``animation`` (mission.gif)."""
+    """Figures of a run: ``plots`` (the task's figures: convergence.png, a mission's mission.png; null
+    draws them in a single run and not in a sweep's jobs), ``plans_shown`` (map panels of mission.png),
+    ``animation`` (mission.gif)."""
 
-    plots: bool = True
+    plots: Optional[bool] = None  # noqa: UP045
     plans_shown: int = 3
     animation: bool = False
 
