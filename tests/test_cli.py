@@ -234,7 +234,10 @@ def test_static_run(runs):
 # --- user errors: one line on stderr, non-zero exit, nothing written -----------------------------------
 
 ERRORS = {
-    "unknown_optimizer": (["+optimizer=wpx"], ["'wpx'", "iwpa", "wpa"]),
+    "unknown_optimizer": (["+optimizer=wpx"], ["'wpx'", "iwpa", "wpa", "(did you mean 'wpa'?)",
+                                               "METAOPT_PLUGINS"]),
+    "typo_in_a_key": (["+optimizer=de", "optimizer.mutaton=0.5"],
+                      ["optimizer.mutaton", "(did you mean 'mutation'?)", "allowed: population_size"]),
     "bad_pack_size": (["+optimizer=iwpa", "optimizer.pack_size=-3"], ["pack_size=-3"]),
     "bad_seed": (["+optimizer=iwpa", "seed=abc"], ["seed", "abc"]),
     "no_optimizer": ([], ["+optimizer", "iwpa", "wpa"]),

@@ -193,7 +193,13 @@ def test_every_problem_composes_to_its_registered_defaults():
     (["optimizer=de", "seed=1"], ["write +optimizer=de"]),
     (["+optimizer=de", "problem=sphere", "problem.dimm=3"], ["problem.dimm", "allowed: dim, shifted"]),
     (["+optimizer=de", "problem.max_time=3"], ["problem.max_time", "allowed: control_period_s"]),
-    (["+optimizer=de", "problem=nope"], ["problem/nope", "available:", "paper_t0"]),
+    (["+optimizer=de", "problem=nope"], ["problem/nope", "available:", "paper_t0", "METAOPT_PLUGINS"]),
+    (["+optimizer=de", "problem=spher"], ["problem/spher", "(did you mean 'sphere'?)"]),
+    (["+optimizer=de", "optimizer.mutaton=0.5"],
+     ["optimizer.mutaton: not a parameter of optimizer 'de' (did you mean 'mutation'?)",
+      "allowed: population_size, max_iterations"]),
+    (["+optimizer=pso", "optimizer.inertya=0.5"], ["optimizer 'pso' (did you mean 'inertia'?)"]),
+    (["+optimizer=de", "problem=sphere", "problem.dimm=3"], ["problem.dimm", "(did you mean 'dim'?)"]),
     (["+optimizer=de", "seed=abc"], ["seed", "abc"]),
     (["+optimizer=de", "problem.horizon_m=abc"], ["horizon_m", "abc"]),
 ])
@@ -206,6 +212,33 @@ def test_composition_errors_are_one_line_with_a_hint(argv, needles):
     assert "\n" not in line
     for n in needles:
         assert n in line, line
+
+
+def test_keys_a_sweep_adds_are_refused_by_the_job_with_the_closest_match():
+    """In a sweep, ``++optimizer.KEY`` / ``++problem.KEY`` reach the job's config unchecked by the schema:
+    the job names the key, the closest allowed one and every allowed one."""
+    msg = _one_line_error(["+optimizer=de", "++optimizer.recombnation=0.5"])
+    assert msg.startswith("optimizer.recombnation: not a parameter of optimizer 'de' (did you mean "
+                          "'recombination'?); allowed: population_size"), msg
+    msg = _one_line_error(["+optimizer=de", "problem=paper_t0", "++problem.dim=3"])
+    assert msg.startswith("problem.dim: not a parameter of problem 'paper_t0'; allowed: n_points"), msg
+
+
+def test_unknown_names_name_the_closest_and_the_plugin_variable():
+    msg = errors.unknown_name("optimizer", "psoo", metaopt.available())
+    assert "optimizer='psoo' is not registered (did you mean 'pso'?)" in msg
+    assert "available: cmaes" in msg and "METAOPT_PLUGINS" in msg
+    assert "did you mean" not in errors.unknown_name("problem", "zzzz", metaopt.available_problems())
+
+
+def test_a_master_config_without_the_swept_problems_says_how_to_set_their_keys():
+    # An experiment may sweep problems in its sweeper's params: the master config has the default one.
+    with pytest.raises(Exception) as info:
+        _compose(["+optimizer=de", "problem.dim=3"])
+    line = errors.hydra_message(info.value, ["+optimizer=de", "problem.dim=3"], multirun=True)
+    assert "problem.dim: not a parameter of problem 'paper'" in line and "++problem.dim=VALUE" in line
+    chosen = errors.hydra_message(info.value, ["problem=paper", "problem.dim=3"], multirun=True)
+    assert "++problem" not in chosen  # the command line chose the problem: the key is wrong for it
 
 
 # --- 3. registries -------------------------------------------------------------------------------------
@@ -300,6 +333,47 @@ def test_a_broken_plugin_is_not_left_half_loaded(tmp_path, monkeypatch):
     for _ in range(2):  # the next job sees the same error, not a silently empty module
         with pytest.raises(plugins.PluginError, match="broken plugin"):
             plugins.load_plugins()
+
+
+TAKES_DE = textwrap.dedent("""
+    from dataclasses import dataclass
+    import metaopt
+
+    @metaopt.register("de")
+    @dataclass(kw_only=True)
+    class MyDE(metaopt.Optimizer):
+        def _search(self, ev, rng):
+            pass
+""")
+
+
+def test_a_plugin_taking_a_builtin_name_is_one_line_naming_its_file(tmp_path, monkeypatch):
+    path = tmp_path / "takes_de.py"
+    path.write_text(TAKES_DE)
+    monkeypatch.setenv(plugins.PLUGINS_ENV, str(path))
+    with pytest.raises(plugins.PluginError) as info:
+        plugins.load_plugins()
+    msg = str(info.value)
+    assert "\n" not in msg and f"plug-in {path}:" in msg
+    assert "'de' is already registered by metaopt.optimizers.de.DE; choose another name for MyDE" in msg
+    assert msg.endswith(f"(line 5 of {path})"), msg  # the decorator's line in the plug-in, not ours
+
+
+def test_a_plugin_whose_import_fails_names_its_file_and_line(tmp_path, monkeypatch):
+    path = tmp_path / "bad_import.py"
+    path.write_text("import numpy\nimport not_a_module_metaopt_test\n")
+    monkeypatch.setenv(plugins.PLUGINS_ENV, str(path))
+    with pytest.raises(plugins.PluginError, match=r"No module named 'not_a_module_metaopt_test' "
+                                                   rf"\(line 2 of {path}\)"):
+        plugins.load_plugins()
+    (tmp_path / "plugmod_metaopt_test.py").write_text("\nimport not_a_module_metaopt_test\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv(plugins.PLUGINS_ENV, "plugmod_metaopt_test")
+    with pytest.raises(plugins.PluginError, match=rf"line 2 of {tmp_path / 'plugmod_metaopt_test.py'}"):
+        plugins.load_plugins()
+    monkeypatch.setenv(plugins.PLUGINS_ENV, "no_such_plugin_module_metaopt")
+    with pytest.raises(plugins.PluginError, match="no module of that name on sys.path"):
+        plugins.load_plugins()
 
 
 def test_missing_plugin_and_relative_paths(tmp_path, monkeypatch):

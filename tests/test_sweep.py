@@ -229,3 +229,24 @@ def test_integral_float_budget_is_a_count() -> None:
     assert budget.max_evaluations == 130 and isinstance(budget.max_evaluations, int)
     res = metaopt.make("de").minimize(make_static("sphere", dim=5), budget, 0)
     assert res.evaluations == 130
+
+
+@pytest.mark.slow
+def test_a_sweep_over_problems_sets_their_keys_and_checks_them(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    common = ["-m", "+optimizer=de", "budget.max_evaluations=100"]
+    proc = run([*common, "problem=sphere,rastrigin", "problem.dim=10", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    got = sorted((r["problem"], r["problem_params"]["dim"], len(r["x"])) for r in results(sweep).values())
+    assert got == [("rastrigin", 10, 10), ("sphere", 10, 10)]
+    assert not list(sweep.glob("*/*.png"))  # a sweep's jobs draw no figures unless output.plots=true
+    for args, needle in [
+        (["problem=sphere,paper_t0", "problem.dim=10"], "problem.dim: not a parameter of problem 'paper_t0'"),
+        (["problem=sphere,rastrigin", "problem.dim=abc"], "problem.dim=abc: Value 'abc'"),  # still typed
+        (["problem=sphere,rastrigin", "problem.dimm=3"], "(did you mean 'dim'?)"),
+    ]:
+        out = tmp_path / "bad"
+        bad = run([*common, *args, f"hydra.sweep.dir={out}"], tmp_path)
+        assert bad.returncode == 2, bad.stderr
+        assert bad.stderr.strip().splitlines() == [bad.stderr.strip()] and needle in bad.stderr, bad.stderr
+        assert not out.exists()

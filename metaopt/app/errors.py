@@ -82,8 +82,9 @@ def hydra_message(ex: BaseException, argv: Sequence[str] = (), multirun: bool = 
     key = _unknown_key(text, cause)
     if key is not None:
         head = key
-        if key.startswith("problem.") and multirun:
-            # the master config of a sweep over problems has the default problem
+        chosen = any(a.lstrip("+").startswith("problem=") for a in argv)
+        if key.startswith("problem.") and multirun and not chosen:
+            # the master config of a sweep over problems (an experiment's) has the default problem
             name = key.split(":")[0]
             head += (f" (a sweep over problems sets a key in each job's problem with ++{name}=VALUE; "
                      "the command line does it for problem=a,b)")

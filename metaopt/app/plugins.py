@@ -57,22 +57,39 @@ def load_plugins() -> list[str]:
                     spec.loader.exec_module(module)
                 except BaseException as e:
                     del sys.modules[name]  # a broken plugin is not half-loaded for the next job
-                    raise PluginError(f"{PLUGINS_ENV}: plug-in {item}: {_what(e)}") from e
+                    what = _what(e, str(path)).replace(f"{name}.", "")  # the class, not our module name
+                    raise PluginError(f"{PLUGINS_ENV}: plug-in {item}: {what}") from e
         else:
             try:
                 importlib.import_module(item)
             except Exception as e:
-                raise PluginError(f"{PLUGINS_ENV}: plug-in {item}: {_what(e)}") from e
+                if isinstance(e, ModuleNotFoundError) and e.name == item:
+                    raise PluginError(f"{PLUGINS_ENV}: plug-in {item}: no module of that name on sys.path "
+                                      "(give a module name or the path of a .py file)") from e
+                raise PluginError(f"{PLUGINS_ENV}: plug-in {item}: {_what(e, _origin(item))}") from e
         loaded.append(item)
     return loaded
 
 
-def _what(e: BaseException) -> str:
-    """The error of a plug-in on one line, with the line of the plug-in that raised it."""
+def _origin(module: str) -> str | None:
+    """The file of ``module`` (what a plug-in named by module is loaded from), or None."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except Exception:  # a parent package that fails to import: the traceback's frames say where
+        return None
+    return spec.origin if spec is not None else None
+
+
+def _what(e: BaseException, plugin_file: str | None) -> str:
+    """The error of a plug-in on one line, with the line of the plug-in that raised it: the last frame in
+    the plug-in's own file, else the last one outside metaopt, the standard library and packages."""
     import traceback
 
     from metaopt.app.errors import one_line
 
-    frames = [f for f in traceback.extract_tb(e.__traceback__) if not f.filename.startswith(sys.prefix)]
-    where = f" (line {frames[-1].lineno} of {frames[-1].filename})" if frames else ""
+    ours = str(Path(__file__).resolve().parent.parent)  # metaopt's own modules
+    frames = traceback.extract_tb(e.__traceback__)
+    own = [f for f in frames if plugin_file is not None and f.filename == plugin_file]
+    user = own or [f for f in frames if not f.filename.startswith((sys.prefix, sys.base_prefix, ours, "<"))]
+    where = f" (line {user[-1].lineno} of {user[-1].filename})" if user else ""
     return one_line(e, typed=True) + where
