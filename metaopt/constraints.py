@@ -11,8 +11,10 @@ can never win a search against a point with a real value, nor stall one (NaN com
 everything, -inf would beat everything). Among such candidates the violation decides (``feasibility``)
 or they are all equal (``death``).
 
-Violations must be finite and >= 0; the :class:`~metaopt.core.Evaluator` refuses others at the
-boundary, so the ranking does not check them again.
+Violations are >= 0 and not NaN: the :class:`~metaopt.core.Evaluator` refuses negative ones at the
+boundary and hands a failed evaluation (a NaN objective or violation, or a +inf violation) to the
+optimizer as objective NaN and violation +inf, which ranks after every candidate with finite values under
+both rules (one policy for NaN, see :class:`~metaopt.core.Problem`); the ranking does not check them again.
 """
 
 from __future__ import annotations

@@ -28,9 +28,9 @@ class ConfigError(ValueError):
 
 class ProblemError(ConfigError):
     """A problem that breaks the :class:`Problem` protocol: a bad ``dim`` or box, or an ``evaluate`` that
-    returned the wrong shape, a NaN or a negative violation. The message is one line naming the problem's
-    class, what it gave and what is allowed. It is a :class:`ConfigError`, so whatever turns those into
-    one line turns this one too."""
+    returned the wrong shape or a negative violation (a NaN is a failed evaluation, not an error). The
+    message is one line naming the problem's class, what it gave and what is allowed. It is a
+    :class:`ConfigError`, so whatever turns those into one line turns this one too."""
 
 
 @runtime_checkable
@@ -44,14 +44,21 @@ class Problem(Protocol):
       arrays of shape ``(N,)`` (violation 0 where feasible), or a plain ``(N,)`` objective array for an
       unconstrained problem.
 
-    What the :class:`Evaluator` does with what ``evaluate`` returns (the same for every optimizer):
+    What the :class:`Evaluator` does with what ``evaluate`` returns (the same for every optimizer). One
+    policy for NaN, in the objective and in the violation alike: a point whose evaluation gave NaN is a
+    failed evaluation, counted in the budget and ranked worst; the run goes on.
 
-    - a violation must be finite and >= 0: NaN, infinite or negative is refused with a
-      :class:`ProblemError` naming ``evaluate``, the value and its row in the batch;
-    - an output of any other shape than ``(N,)`` is refused the same way;
     - a non-finite objective (NaN, +inf or -inf) is allowed and ranks as the worst: after every
       candidate with a finite objective, whatever the violations (see :class:`~metaopt.constraints.
-      Ranking`). So a result has a finite objective whenever the run evaluated any point with one.
+      Ranking`);
+    - a violation of NaN or +inf marks a failed evaluation the same way: the optimizer (and the result,
+      if nothing better was evaluated) sees that point's objective as NaN and its violation as +inf, so
+      it ranks after every candidate with finite values under both constraint rules;
+    - a negative violation (-inf included) breaks the protocol (0 means feasible, more means further
+      from it) and is refused with a :class:`ProblemError` naming ``evaluate``, the value and its row;
+    - an output of any other shape than ``(N,)`` is refused the same way.
+
+    So a result has a finite objective and violation whenever the run evaluated any point with both.
 
     The dimension and the box are checked (:class:`ProblemError`) before anything is evaluated.
     """
@@ -258,13 +265,18 @@ class Evaluator:
             if raw_v is None:
                 return f, np.zeros(n)
             v = self._output_array(raw_v, "violation", n)
-            # NaN fails the first comparison, +inf the second: the slow search runs only on a fault.
+            # NaN fails the first comparison, +inf the second: the slow path runs only on a fault.
             if not (v.min() >= 0.0 and v.max() < math.inf):
-                i = int(np.flatnonzero(~((v >= 0.0) & (v < math.inf)))[0])
-                raise ProblemError(
-                    f"{_problem_name(self.problem)}.evaluate returned violation={float(v[i])!r} at row {i} "
-                    f"of a batch of {n}: violations must be finite and >= 0"
-                )
+                negative = np.flatnonzero(v < 0.0)
+                if negative.size:
+                    i = int(negative[0])
+                    raise ProblemError(
+                        f"{_problem_name(self.problem)}.evaluate returned violation={float(v[i])!r} at row "
+                        f"{i} of a batch of {n}: violations must be >= 0 (NaN or +inf marks a failed "
+                        "evaluation, ranked worst)"
+                    )
+                failed = ~(v < math.inf)  # NaN or +inf: a failed evaluation (see Problem)
+                f[failed], v[failed] = math.nan, math.inf
             return f, v
         return self._output_array(out, "objective", n), np.zeros(n)
 

@@ -3,8 +3,8 @@ result out, for every registered optimizer.
 
 Grouped by boundary:
 
-1. the ranking and the evaluator: non-finite objectives rank worst; NaN, infinite or negative violations,
-   wrong output shapes and types, bad dimensions and boxes are refused with a ``ProblemError`` naming
+1. the ranking and the evaluator: non-finite objectives and NaN or +inf violations rank worst (one NaN
+   policy: a failed evaluation); negative violations, wrong output shapes and types, bad dimensions and boxes are refused with a ``ProblemError`` naming
    the problem; properties (hypothesis) over every optimizer of ``metaopt.available()``;
 2. budgets and the arguments of ``minimize``;
 3. optimizer parameters (generic over every registered optimizer, then per optimizer);
@@ -229,14 +229,14 @@ def _with_violation(row, value):
     return corrupt
 
 
-@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, -1.0, -1e-300], ids=repr)
+@pytest.mark.parametrize("value", [-math.inf, -1.0, -1e-300], ids=repr)
 @pytest.mark.parametrize("row", [0, 3])
 def test_bad_violation_is_refused_naming_evaluate_value_and_row(value, row):
     p, ev = _evaluator(_with_violation(row, value))
     with pytest.raises(ProblemError) as info:
         ev(np.zeros((5, 3)))
     one_line(info, f"FaultySphereLike.evaluate returned violation={value!r} at row {row} of a batch of 5",
-             "violations must be finite and >= 0")
+             "violations must be >= 0")
     assert ev.evaluations == 0 and ev.best_violation == math.inf  # nothing refused is counted or kept
 
 
@@ -433,7 +433,7 @@ def test_non_finite_objectives_never_win_and_budgets_stay_exact(name, rule, bad,
 
 @pytest.mark.parametrize("name", NAMES)
 @PROPERTY
-@given(value=st.one_of(st.sampled_from([math.nan, math.inf, -math.inf]), st.floats(-1e9, -1e-12)),
+@given(value=st.one_of(st.just(-math.inf), st.floats(-1e9, -1e-12)),
        at_call=st.integers(0, 3), row=st.integers(0, 10_000))
 def test_bad_violations_are_refused_by_every_optimizer(name, value, at_call, row):
     def corrupt(call, f, v):
