@@ -250,3 +250,38 @@ def test_a_sweep_over_problems_sets_their_keys_and_checks_them(tmp_path: Path) -
         assert bad.returncode == 2, bad.stderr
         assert bad.stderr.strip().splitlines() == [bad.stderr.strip()] and needle in bad.stderr, bad.stderr
         assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("problems, figures", [
+    (["problem=sphere,paper_t0"], {"convergence.png"}),
+    (["problem=paper", "problem.max_time_s=2", "seed=0,1"], {"convergence.png", "mission.png"}),
+])
+def test_a_sweeps_figures_are_drawn_on_demand_as_the_job_would_have_drawn_them(tmp_path: Path, problems,
+                                                                               figures) -> None:
+    from metaopt.app import draw
+
+    common = ["-m", "+optimizer=de", *problems, "budget.max_evaluations=60"]
+    drawn, kept = tmp_path / "drawn", tmp_path / "kept"
+    plain = run([*common, f"hydra.sweep.dir={drawn}"], tmp_path)
+    assert plain.returncode == 0, plain.stderr
+    assert not list(drawn.glob("*/*.png"))  # off by default in a sweep
+    explicit = run([*common, "output.plots=true", f"hydra.sweep.dir={kept}"], tmp_path)
+    assert explicit.returncode == 0, explicit.stderr
+    assert draw.main([str(drawn)]) == 0
+    for job in ("0", "1"):
+        names = sorted(p.name for p in (kept / job).glob("*.png"))
+        assert names and names == sorted(p.name for p in (drawn / job).glob("*.png"))
+        for name in names:  # the same figures, byte for byte, drawn by the same task from the same files
+            assert (kept / job / name).read_bytes() == (drawn / job / name).read_bytes(), (job, name)
+    assert {p.name for p in kept.glob("*/*.png")} == figures
+
+    (drawn / "1" / "result.json").write_text("{not json")
+    assert draw.main([str(drawn)]) == 1  # one bad job named, the other drawn again
+    with pytest.raises(SystemExit) as info:
+        draw.main([str(tmp_path / "nope")])
+    assert info.value.code == 2
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit) as info:
+        draw.main([str(tmp_path / "empty")])
+    assert info.value.code == 2
