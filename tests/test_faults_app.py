@@ -410,7 +410,7 @@ def test_tuning_sweeps_check_both_ends_of_every_interval():
     master = _master(["+experiment=tune_de"])
     jobs = expand.job_overrides(master)
     assert sorted(j[0] for j in jobs) == ["optimizer.mutation=0.1"] * 2 + ["optimizer.mutation=1.0"] * 2
-    assert expand.sweep_size(master) == 40  # n_trials
+    assert expand.sweep_size(master) == 40 * 3  # n_trials x tune.seeds
 
 
 def test_representatives_cover_every_config_and_leave_literal_seeds_to_a_number_check():

@@ -3,18 +3,18 @@
 # t = 0 with Optuna, at an equal budget of evaluations:
 #   pip install -e ".[tune]"
 #   python -m metaopt -m +experiment=tune_iwpa
-# As tune_de.yaml, one seed per trial.
+# As tune_de.yaml: metaopt's sweeper (hydra/sweeper=tune), the mean over tune.seeds seeds per trial.
 defaults:
   - /optimizer: iwpa
   - override /problem: paper_t0
-  - override /hydra/sweeper: optuna
+  - override /hydra/sweeper: tune
 
 tune:
   metric: objective
+  seeds: 3
+  aggregate: mean
 budget:
   max_evaluations: 20000
-output:
-  plots: false
 
 hydra:
   sweep:
@@ -23,8 +23,8 @@ hydra:
     direction: minimize
     study_name: tune_iwpa
     n_trials: 30
-    n_jobs: 1
-    sampler:
-      seed: 0
+    n_jobs: 2
+    sampler: tpe
+    sampler_seed: 0
     params:
       optimizer.step_factor: tag(log, interval(1.0, 1000.0))

@@ -89,7 +89,8 @@ def hydra_message(ex: BaseException, argv: Sequence[str] = (), multirun: bool = 
             head += (f" (a sweep over problems sets a key in each job's problem with ++{name}=VALUE; "
                      "the command line does it for problem=a,b)")
     if "hydra/sweeper/optuna" in text or "hydra/sweeper: optuna" in text:
-        head += ' (the Optuna sweeper is an optional extra: pip install -e ".[tune]")'
+        head += (" (hydra/sweeper=optuna is hydra-optuna-sweeper, which needs optuna < 3; metaopt's own "
+                 'is hydra/sweeper=tune on current Optuna: pip install -e ".[tune]", docs/extending.md)')
     if "Could not override 'optimizer'" in text:
         typed = next((a for a in argv if a.startswith("optimizer=")), "optimizer=NAME")
         head = (f"{typed}: the optimizer is added to the config, not replaced: write +{typed} "

@@ -43,11 +43,13 @@ def job_overrides(master: DictConfig) -> list[list[str]]:
 
 def sweep_size(master: DictConfig) -> int:
     """How many jobs the sweep launches: the product of the swept values, or a tuning sweeper's
-    ``n_trials``."""
+    ``n_trials`` (times ``tune.seeds`` for ``hydra/sweeper=tune``)."""
     if not _is_basic(master.hydra):
         n = OmegaConf.select(master, "hydra.sweeper.n_trials", default=None)
         if isinstance(n, int):
-            return n
+            from metaopt.app import tuner
+
+            return n * int(master.tune.seeds) if tuner.is_tuning(master) else n
     return len(job_overrides(master))
 
 

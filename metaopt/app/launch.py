@@ -20,7 +20,7 @@ from typing import Any
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
-from metaopt.app import expand
+from metaopt.app import expand, tuner
 from metaopt.app.errors import fail, hydra_message, one_line
 from metaopt.core import ConfigError
 
@@ -111,6 +111,8 @@ def run(overrides: list[str], task_function: Callable[..., Any]) -> None:
             return
         if cfg.hydra.mode is None:
             _set_mode(cfg, RunMode.RUN)
+        if int(cfg.tune.seeds) != 1:
+            fail(f"tune.seeds={cfg.tune.seeds}: seeds per trial of a tuning sweep (-m hydra/sweeper=tune)")
         try:
             job = build_job(cfg)
         except ConfigError as e:
@@ -154,6 +156,14 @@ def sweep(args: list[str], task_function: Callable[..., Any]) -> None:
             jobs = expand.job_overrides(master)
         except Exception as e:
             fail(hydra_message(e, args))
+        try:
+            if tuner.is_tuning(master):
+                tuner.check(master, args)
+            elif int(master.tune.seeds) != 1:
+                raise ConfigError(f"tune.seeds={master.tune.seeds}: seeds per trial of a tuning sweep "
+                                  "(hydra/sweeper=tune); a plain sweep sweeps seed=... itself")
+        except ConfigError as e:
+            fail(str(e))
         bad_seed = expand.check_literal_seeds(jobs)
         if bad_seed is not None:
             fail(bad_seed)
@@ -168,13 +178,19 @@ def sweep(args: list[str], task_function: Callable[..., Any]) -> None:
                 fail(f"{one_line(e)} (in the sweep's job {' '.join(job)})")
         check_folder(master, "sweep.dir")
 
+        callbacks = Callbacks(master)
+        context = HydraContext(config_loader=hydra_app.config_loader, callbacks=callbacks)
+        tuned = None
+        if tuner.is_tuning(master):  # not a Hydra plug-in: made here, its study opened before anything runs
+            try:
+                tuned = tuner.make_sweeper(master, context, task_function)
+            except ConfigError as e:
+                fail(str(e))
+
         def launch() -> Any:
-            callbacks = Callbacks(master)
             callbacks.on_multirun_start(config=master, config_name=CONFIG_NAME)
-            sweeper = Plugins.instance().instantiate_sweeper(
-                config=master,
-                hydra_context=HydraContext(config_loader=hydra_app.config_loader, callbacks=callbacks),
-                task_function=task_function)
+            sweeper = tuned or Plugins.instance().instantiate_sweeper(
+                config=master, hydra_context=context, task_function=task_function)
             task_overrides = OmegaConf.to_container(master.hydra.overrides.task, resolve=False)
             assert isinstance(task_overrides, list)
             ret = sweeper.sweep(arguments=task_overrides)

@@ -58,11 +58,15 @@ class OutputConfig:
 @dataclass
 class TuneConfig:
     """``metric: NAME`` makes a job return that number (a float) instead of its result dict, so that a
-    tuning sweeper (``hydra/sweeper=optuna``) can use it; see :mod:`metaopt.app.tune` for the names.
-    ``lower_bound`` is the reference of ``t0_gap`` when the run does not compute its own."""
+    tuning sweeper (``hydra/sweeper=tune``) can use it; see :mod:`metaopt.app.tune` for the names.
+    ``lower_bound`` is the reference of ``t0_gap`` when the run does not compute its own. ``seeds``: jobs
+    per trial of ``hydra/sweeper=tune`` (seeds ``seed, seed + 1, ...``), whose ``aggregate`` (``mean`` or
+    ``median``) of the metric is the trial's value (:mod:`metaopt.app.tuner`)."""
 
     metric: Optional[str] = None  # noqa: UP045
     lower_bound: Optional[float] = None  # noqa: UP045
+    seeds: int = 1
+    aggregate: str = "mean"
 
 
 @dataclass
@@ -157,8 +161,11 @@ _PROBLEM_ALIASES = {"mission": "paper", "plan": "paper_t0", "function": "sphere"
 
 def register_configs() -> None:
     """Store the schemas in Hydra's ConfigStore (idempotent)."""
+    from metaopt.app import tuner
+
     cs = ConfigStore.instance()
     cs.store(name="metaopt_schema", node=MetaoptConfig)
+    tuner.register()
     shipped = _shipped("optimizer")
     for name in available():
         schema = optimizer_schema(name)
