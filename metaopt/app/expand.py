@@ -12,7 +12,8 @@ from omegaconf import DictConfig, OmegaConf
 SEED_KEYS = ("seed", "scenario_seed")
 
 
-def _is_basic(hydra_cfg: Any) -> bool:
+def is_basic(hydra_cfg: Any) -> bool:
+    """Whether ``hydra_cfg`` (a config's ``hydra`` node) selects Hydra's basic sweeper."""
     target = str(OmegaConf.select(hydra_cfg, "sweeper._target_", default="") or "")
     return target.endswith("BasicSweeper")
 
@@ -44,7 +45,7 @@ def job_overrides(master: DictConfig) -> list[list[str]]:
 def sweep_size(master: DictConfig) -> int:
     """How many jobs the sweep launches: the product of the swept values, or a tuning sweeper's
     ``n_trials`` (times ``tune.seeds`` for ``hydra/sweeper=tune``)."""
-    if not _is_basic(master.hydra):
+    if not is_basic(master.hydra):
         n = OmegaConf.select(master, "hydra.sweeper.n_trials", default=None)
         if isinstance(n, int):
             from metaopt.app import tuner

@@ -191,6 +191,10 @@ def sweep(args: list[str], task_function: Callable[..., Any]) -> None:
             callbacks.on_multirun_start(config=master, config_name=CONFIG_NAME)
             sweeper = tuned or Plugins.instance().instantiate_sweeper(
                 config=master, hydra_context=context, task_function=task_function)
+            if expand.is_basic(master.hydra):
+                # Its check composes every job's config in this process before the launcher composes it
+                # again; the jobs were checked above (every distinct config composed, the seeds read).
+                sweeper.validate_batch_is_legal = lambda batch: None  # type: ignore[method-assign]
             task_overrides = OmegaConf.to_container(master.hydra.overrides.task, resolve=False)
             assert isinstance(task_overrides, list)
             ret = sweeper.sweep(arguments=task_overrides)
