@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import platform
 import subprocess
 import sys
@@ -11,31 +10,18 @@ from pathlib import Path
 
 import numpy as np
 
-#: The checkout's commit as the command that launched a sweep looked it up once for all its jobs
-#: (worker processes inherit it), so that a job does not run git again.
-GIT_COMMIT_ENV = "METAOPT_GIT_COMMIT"
-
 
 def machine() -> dict[str, str]:
     """Python, platform, numpy, metaopt's version and the checkout's commit."""
     from metaopt import __version__
 
-    return {"python": sys.version.split()[0], "platform": _platform(), "numpy": np.__version__,
+    return {"python": sys.version.split()[0], "platform": platform.platform(), "numpy": np.__version__,
             "metaopt": __version__, "git_commit": git_commit()}
 
 
 @lru_cache(maxsize=1)
-def _platform() -> str:
-    return platform.platform()
-
-
-@lru_cache(maxsize=1)
 def git_commit() -> str:
-    """The checkout's commit (with ``+dirty`` for uncommitted changes), or ``""`` outside a checkout;
-    :data:`GIT_COMMIT_ENV` when it is set."""
-    inherited = os.environ.get(GIT_COMMIT_ENV)
-    if inherited is not None:
-        return inherited
+    """The checkout's commit (with ``+dirty`` for uncommitted changes), or ``""`` outside a checkout."""
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,

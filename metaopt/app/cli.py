@@ -12,7 +12,6 @@ by reference to it), which installs the guard of the jobs' setup (:func:`metaopt
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -196,14 +195,6 @@ def _sweep_overrides(argv: list[str]) -> list[str]:
     return ["++" + a if a.startswith(prefixes) else a for a in argv]
 
 
-def _git_commit_for_jobs() -> None:
-    """Look the checkout's commit up once for every job of this command (jobs in other processes read
-    it from the environment: :func:`metaopt.machine.git_commit`)."""
-    from metaopt.machine import GIT_COMMIT_ENV, git_commit
-
-    os.environ.setdefault(GIT_COMMIT_ENV, git_commit())
-
-
 def main() -> None:
     try:
         plugins.absolute_plugin_paths()
@@ -219,7 +210,6 @@ def main() -> None:
     if _is_multirun(argv):
         args = _task_args(argv)
         if args is not None:
-            _git_commit_for_jobs()
             launch.sweep(args, _task)
             return
     else:
