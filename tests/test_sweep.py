@@ -72,7 +72,9 @@ def test_progress_bar_sweep_log_and_resume(tmp_path: Path) -> None:
     states = bar_states(first.stderr)
     assert states[-1].startswith("sweep: 100%") and "4/4" in states[-1]
     assert "finished=4, failed=0, skipped=0" in states[-1]
-    assert any("<" in s and "4/4" not in s and "finished=" in s for s in states)  # an ETA while running
+    running = [s for s in states if "finished=" in s and "/4" in s and not s.startswith(("sweep:   0%",
+                                                                                         "sweep: 100%"))]
+    assert all("<" in s for s in running)  # an ETA while running (drawn at most every 2 s off a terminal)
     assert f"sweep {sweep}: 4 jobs ended in" in first.stdout
     assert "4 finished, 0 failed, 0 skipped" in first.stdout
     rows = log_lines(sweep)
@@ -227,3 +229,59 @@ def test_integral_float_budget_is_a_count() -> None:
     assert budget.max_evaluations == 130 and isinstance(budget.max_evaluations, int)
     res = metaopt.make("de").minimize(make_static("sphere", dim=5), budget, 0)
     assert res.evaluations == 130
+
+
+@pytest.mark.slow
+def test_a_sweep_over_problems_sets_their_keys_and_checks_them(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    common = ["-m", "+optimizer=de", "budget.max_evaluations=100"]
+    proc = run([*common, "problem=sphere,rastrigin", "problem.dim=10", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    got = sorted((r["problem"], r["problem_params"]["dim"], len(r["x"])) for r in results(sweep).values())
+    assert got == [("rastrigin", 10, 10), ("sphere", 10, 10)]
+    assert not list(sweep.glob("*/*.png"))  # a sweep's jobs draw no figures unless output.plots=true
+    for args, needle in [
+        (["problem=sphere,paper_t0", "problem.dim=10"], "problem.dim: not a parameter of problem 'paper_t0'"),
+        (["problem=sphere,rastrigin", "problem.dim=abc"], "problem.dim=abc: Value 'abc'"),  # still typed
+        (["problem=sphere,rastrigin", "problem.dimm=3"], "(did you mean 'dim'?)"),
+    ]:
+        out = tmp_path / "bad"
+        bad = run([*common, *args, f"hydra.sweep.dir={out}"], tmp_path)
+        assert bad.returncode == 2, bad.stderr
+        assert bad.stderr.strip().splitlines() == [bad.stderr.strip()] and needle in bad.stderr, bad.stderr
+        assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("problems, figures", [
+    (["problem=sphere,paper_t0"], {"convergence.png"}),
+    (["problem=paper", "problem.max_time_s=2", "seed=0,1"], {"convergence.png", "mission.png"}),
+])
+def test_a_sweeps_figures_are_drawn_on_demand_as_the_job_would_have_drawn_them(tmp_path: Path, problems,
+                                                                               figures) -> None:
+    from metaopt.app import draw
+
+    common = ["-m", "+optimizer=de", *problems, "budget.max_evaluations=60"]
+    drawn, kept = tmp_path / "drawn", tmp_path / "kept"
+    plain = run([*common, f"hydra.sweep.dir={drawn}"], tmp_path)
+    assert plain.returncode == 0, plain.stderr
+    assert not list(drawn.glob("*/*.png"))  # off by default in a sweep
+    explicit = run([*common, "output.plots=true", f"hydra.sweep.dir={kept}"], tmp_path)
+    assert explicit.returncode == 0, explicit.stderr
+    assert draw.main([str(drawn)]) == 0
+    for job in ("0", "1"):
+        names = sorted(p.name for p in (kept / job).glob("*.png"))
+        assert names and names == sorted(p.name for p in (drawn / job).glob("*.png"))
+        for name in names:  # the same figures, byte for byte, drawn by the same task from the same files
+            assert (kept / job / name).read_bytes() == (drawn / job / name).read_bytes(), (job, name)
+    assert {p.name for p in kept.glob("*/*.png")} == figures
+
+    (drawn / "1" / "result.json").write_text("{not json")
+    assert draw.main([str(drawn)]) == 1  # one bad job named, the other drawn again
+    with pytest.raises(SystemExit) as info:
+        draw.main([str(tmp_path / "nope")])
+    assert info.value.code == 2
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit) as info:
+        draw.main([str(tmp_path / "empty")])
+    assert info.value.code == 2
