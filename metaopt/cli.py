@@ -156,6 +156,8 @@ def one_line(ex: BaseException, argv: list[str] = ()) -> str:  # type: ignore[as
             pass
     if "hydra/sweeper/optuna" in text or "hydra/sweeper: optuna" in text:
         head += ' (the Optuna sweeper is an optional extra: pip install -e ".[tune]")'
+    if "'hydra/launcher/ray'" in text:
+        head += ' (the Ray launcher is an optional extra: pip install -e ".[cluster]")'
     if "Could not override 'optimizer'" in text:
         typed = next((a for a in argv if a.startswith("optimizer=")), "optimizer=NAME")
         head = (f"{typed}: the optimizer is added to the config, not replaced: write +{typed} "

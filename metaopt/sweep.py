@@ -14,10 +14,13 @@ guard that keeps one broken job folder from stopping a sweep, and user plugins.
   launcher: the jobs may run in this process, in joblib workers or as submitit jobs.
 - :func:`install_job_guard`: Hydra creates a job's folder, its log and its ``.hydra`` files before the
   job's code runs; an error there would escape the launcher and end the whole sweep. The guard turns it
-  into that job's failure, recorded in the sweep's log.
+  into that job's failure, recorded in the sweep's log. It also runs the job in the directory the sweep
+  was launched from (a Ray worker runs where its cluster was started; docs/cluster.md).
 - ``METAOPT_PLUGINS`` (comma-separated module names or ``.py`` paths) is imported before the configs are
   built and again, idempotently, at the start of every job (a joblib worker or a submitit job is another
   process), so an optimizer or problem defined in the user's own file is registered wherever it runs.
+  A Ray cluster's workers do not inherit the launching shell's environment: conf/hydra/launcher/
+  ray_cluster.yaml passes the variable on through Ray's runtime_env.
 """
 
 from __future__ import annotations
@@ -281,6 +284,12 @@ _LAUNCHER_MODULES = (
     "hydra_plugins.hydra_joblib_launcher._core",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher",
 )
+# Importing the Ray launcher's job module imports ray (a second of start-up): it is patched only where it
+# is already imported (a Ray worker unpickles it with the job), since an import after the guard is installed
+# takes the guarded run_job from hydra.core.utils anyway.
+_RAY_JOB_MODULE = "hydra_plugins.hydra_ray_launcher._launcher_util"
+# The launchers' loggers that write a line per launched job (the progress bar counts the jobs instead).
+_QUIET_LOGGERS = _LAUNCHER_MODULES[2:] + ("hydra_plugins.hydra_ray_launcher._core", _RAY_JOB_MODULE)
 
 
 def _guarded(run_job: Callable[..., JobReturn]) -> Callable[..., JobReturn]:
@@ -288,6 +297,7 @@ def _guarded(run_job: Callable[..., JobReturn]) -> Callable[..., JobReturn]:
         return run_job
 
     def guarded_run_job(*args: Any, **kwargs: Any) -> JobReturn:
+        _enter_launch_dir(kwargs.get("config", args[1] if len(args) > 1 else None))
         try:
             return run_job(*args, **kwargs)
         except Exception as e:  # the job's own errors are caught inside run_job: this is its setup
@@ -303,6 +313,21 @@ def _guarded(run_job: Callable[..., JobReturn]) -> Callable[..., JobReturn]:
 
     guarded_run_job._metaopt_guard = True  # type: ignore[attr-defined]
     return guarded_run_job
+
+
+def _enter_launch_dir(config: DictConfig | None) -> None:
+    """Run the job in the directory its sweep was launched from (``hydra.runtime.cwd``), where the basic,
+    joblib and submitit launchers run it anyway: a Ray worker runs where its cluster was started, and
+    Hydra would resolve a relative ``hydra.sweep.dir`` (the default) against that."""
+    cwd = OmegaConf.select(config, "hydra.runtime.cwd", default=None) if config is not None else None
+    if not cwd or os.path.realpath(cwd) == os.path.realpath(os.getcwd()):
+        return
+    try:
+        os.chdir(cwd)
+    except OSError as e:
+        raise RuntimeError(f"the sweep was launched from {cwd}, which this worker cannot enter "
+                           f"({one_line(e)}): the cluster's nodes need the launching machine's file "
+                           f"system at the same path") from e
 
 
 def _failed_setup(config: DictConfig, exc: Exception) -> JobReturn:
@@ -338,6 +363,9 @@ def install_job_guard() -> None:
         except ImportError:
             continue
         module.run_job = _guarded(module.run_job)  # type: ignore[attr-defined]
+    ray_jobs = sys.modules.get(_RAY_JOB_MODULE)
+    if ray_jobs is not None:
+        ray_jobs.run_job = _guarded(ray_jobs.run_job)  # type: ignore[attr-defined]
 
 
 # --- progress ------------------------------------------------------------------------------------------
@@ -410,7 +438,7 @@ class ProgressCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         if not logging.getLogger("metaopt").isEnabledFor(logging.DEBUG):
-            for name in _LAUNCHER_MODULES[2:]:  # their line per launched job: the bar counts them instead
+            for name in _QUIET_LOGGERS:
                 logging.getLogger(name).setLevel(logging.WARNING)
         sweep_dir = Path(str(config.hydra.sweep.dir))
         try:
