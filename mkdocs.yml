@@ -12,6 +12,7 @@ nav:
   - Results: results.md
   - Run files and reports: files.md
   - Performance: performance.md
+  - Running a study on a cluster: cluster.md
   - Extending (optimizers, problems, tuning, clusters): extending.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md
