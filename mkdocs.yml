@@ -14,6 +14,7 @@ nav:
   - Run files and reports: files.md
   - Performance: performance.md
   - Reproducibility across CPUs: reproducibility.md
+  - Running a study on a cluster: cluster.md
   - Extending (optimizers, problems, tuning, clusters): extending.md
   - Baselines against their libraries: baselines.md
   - Convex reference: convex.md

@@ -88,6 +88,8 @@ def hydra_message(ex: BaseException, argv: Sequence[str] = (), multirun: bool = 
             name = key.split(":")[0]
             head += (f" (a sweep over problems sets a key in each job's problem with ++{name}=VALUE; "
                      "the command line does it for problem=a,b)")
+    if "'hydra/launcher/ray_cluster'" in text or "hydra/launcher/ray'" in text:
+        head += ' (the Ray launcher is an optional extra: pip install -e ".[cluster]")'
     if "hydra/sweeper/optuna" in text or "hydra/sweeper: optuna" in text:
         head += (" (hydra/sweeper=optuna is hydra-optuna-sweeper, which needs optuna < 3; metaopt's own "
                  'is hydra/sweeper=tune on current Optuna: pip install -e ".[tune]", docs/extending.md)')

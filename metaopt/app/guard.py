@@ -1,7 +1,8 @@
 """The guard of a job's setup: Hydra creates a job's folder, its log and its ``.hydra`` files before the
 job's code runs; an error there would escape the launcher and end the whole sweep. The guard turns it into
-that job's failure, recorded in the sweep's log. It patches ``run_job`` in Hydra's launcher modules, the
-one place this package reaches into Hydra's internals.
+that job's failure, recorded in the sweep's log. It also runs the job in the directory the sweep was
+launched from (a Ray worker runs where its cluster was started; docs/cluster.md). It patches ``run_job``
+in Hydra's launcher modules, the one place this package reaches into Hydra's internals.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ _LAUNCHER_MODULES = (
     "hydra._internal.core_plugins.basic_launcher",
     "hydra_plugins.hydra_joblib_launcher._core",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher",
+    "hydra_plugins.hydra_ray_launcher._launcher_util",  # a Ray worker unpickles it with the job
 )
 
 
@@ -36,6 +38,7 @@ def _guarded(run_job: Callable[..., JobReturn]) -> Callable[..., JobReturn]:
         return run_job
 
     def guarded_run_job(*args: Any, **kwargs: Any) -> JobReturn:
+        _enter_launch_dir(kwargs.get("config", args[1] if len(args) > 1 else None))
         try:
             return run_job(*args, **kwargs)
         except Exception as e:  # the job's own errors are caught inside run_job: this is its setup
@@ -51,6 +54,21 @@ def _guarded(run_job: Callable[..., JobReturn]) -> Callable[..., JobReturn]:
 
     guarded_run_job._metaopt_guard = True  # type: ignore[attr-defined]
     return guarded_run_job
+
+
+def _enter_launch_dir(config: DictConfig | None) -> None:
+    """Run the job in the directory its sweep was launched from (``hydra.runtime.cwd``), where the basic,
+    joblib and submitit launchers run it anyway: a Ray worker runs where its cluster was started, and
+    Hydra would resolve a relative ``hydra.sweep.dir`` (the default) against that."""
+    cwd = OmegaConf.select(config, "hydra.runtime.cwd", default=None) if config is not None else None
+    if not cwd or os.path.realpath(cwd) == os.path.realpath(os.getcwd()):
+        return
+    try:
+        os.chdir(cwd)
+    except OSError as e:
+        raise RuntimeError(f"the sweep was launched from {cwd}, which this worker cannot enter "
+                           f"({one_line(e)}): the cluster's nodes need the launching machine's file "
+                           f"system at the same path") from e
 
 
 def _failed_setup(config: DictConfig, exc: Exception) -> JobReturn:
