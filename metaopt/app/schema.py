@@ -13,6 +13,7 @@ import types
 import typing
 from dataclasses import dataclass, field
 from importlib import resources
+from pathlib import Path
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
@@ -159,10 +160,34 @@ def _shipped(group: str) -> set[str]:
 _PROBLEM_ALIASES = {"mission": "paper", "plan": "paper_t0", "function": "sphere"}
 
 
+def ray_address() -> str:
+    """The Ray cluster a sweep on ``hydra/launcher=ray_cluster`` joins (``${metaopt_ray_address:}``):
+    ``RAY_ADDRESS`` if set, else the cluster that ``ray start`` left running on this machine if it answers,
+    else ``local`` (Ray starts one for the sweep). Ray itself would try the address a stopped cluster left
+    in its temporary folder, and wait for it for minutes."""
+    import os
+    import socket
+    import tempfile
+
+    if os.environ.get("RAY_ADDRESS"):
+        return os.environ["RAY_ADDRESS"]
+    try:
+        text = (Path(tempfile.gettempdir()) / "ray" / "ray_current_cluster").read_text().strip()
+        host, port = text.rsplit(":", 1)
+        with socket.create_connection((host, int(port)), timeout=1.0):
+            return text
+    except (OSError, ValueError):
+        return "local"
+
+
 def register_configs() -> None:
-    """Store the schemas in Hydra's ConfigStore (idempotent)."""
+    """Store the schemas in Hydra's ConfigStore and the app's resolvers (idempotent)."""
+    from omegaconf import OmegaConf
+
     from metaopt.app import tuner
 
+    if not OmegaConf.has_resolver("metaopt_ray_address"):
+        OmegaConf.register_new_resolver("metaopt_ray_address", ray_address)
     cs = ConfigStore.instance()
     cs.store(name="metaopt_schema", node=MetaoptConfig)
     tuner.register()

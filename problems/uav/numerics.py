@@ -296,7 +296,8 @@ def _blas() -> dict[str, Any]:
     libs = [{"library": lib.get("internal_api"), "version": lib.get("version"),
              "kernel": lib.get("architecture"), "file": os.path.basename(lib.get("filepath", ""))}
             for lib in threadpool_info() if lib.get("user_api") == "blas"]
-    return {"libraries": libs, "OPENBLAS_CORETYPE": core}
+    # in a stable order: threadpoolctl lists them as the process happened to load them
+    return {"libraries": sorted(libs, key=lambda lib: str(lib.get("file"))), "OPENBLAS_CORETYPE": core}
 
 
 def _libm(host_features: str) -> dict[str, Any]:

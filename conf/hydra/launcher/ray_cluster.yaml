@@ -6,10 +6,10 @@ defaults:
 
 ray:
   init:  # the keyword arguments of ray.init
-    # null: the cluster named by RAY_ADDRESS, else the one `ray start` left running on this machine (with
-    # Ray's default temporary folder), else a local cluster started for this sweep and stopped at its end.
-    # `auto`: an existing cluster or an error; HOST:PORT: that cluster.
-    address: null
+    # The cluster named by RAY_ADDRESS, else the one `ray start` left running on this machine (with Ray's
+    # default temporary folder) if it answers, else a local cluster started for this sweep and stopped at
+    # its end (metaopt.app.schema.ray_address). `auto`: an existing cluster or an error; HOST:PORT: that one.
+    address: ${metaopt_ray_address:}
     # Explicitly null: the launcher would otherwise ask for a 75 MB object store, which Ray refuses when it
     # joins an existing cluster. The jobs pass only configs and summaries through it.
     object_store_memory: null
