@@ -19,12 +19,22 @@ import numpy as np  # noqa: E402
 from metaopt.run_files import Convergence  # noqa: E402
 
 
+def plain_log_labels(axis: Any) -> None:
+    """Label a log axis ``100``, ``1000``, ``1e+05`` rather than in mathtext (``10^3``), whose layout
+    costs a third of a second per figure; minor ticks unlabelled."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
 def log_x(ax: Any, lo: float, hi: float) -> None:
     """Log x axis over ``[lo, hi]``; explicit limits keep an axis with nothing drawn on it valid."""
     lo = max(float(lo), 1e-12)
     hi = max(float(hi), lo * 10 if hi <= lo else float(hi))
     ax.set_xscale("log")
     ax.set_xlim(lo, hi)
+    plain_log_labels(ax.xaxis)
 
 
 def legend_below(fig: Any, ax: Any, ncol: int = 2, handles: Sequence[Any] | None = None) -> None:
@@ -74,6 +84,7 @@ def convergence_figure(curves: Mapping[str, Convergence], title: str = "",
     if ax2 is not None:
         ax2.set_ylabel("best violation (1e-12 = feasible)")
         ax2.set_yscale("log")
+        plain_log_labels(ax2.yaxis)
     if not any_feasible:
         ax1.text(0.5, 0.5, "no feasible point", transform=ax1.transAxes, ha="center")
     lo = min(float(c.evaluations[0]) for c in curves.values())

@@ -192,11 +192,10 @@ def _column(path: Path, name: str, cells: list[str], kind: type, required: bool)
     return out
 
 
-def read_table(path: Path, fmt: CsvFormat) -> pd.DataFrame:
-    """A run's CSV file as a DataFrame with every declared column (absent optional ones as ``nan``)
-    typed, and undeclared columns kept (as numbers when every cell is one, else as text)."""
-    import pandas as pd
-
+def read_columns(path: Path, fmt: CsvFormat) -> dict[str, list[Any]]:
+    """A run's CSV file as ``{column: cells}``, every declared column typed (absent optional ones as
+    ``nan``) and undeclared columns kept (as numbers when every cell is one, else as text), without
+    pandas (a run's own figures read its files this way: pandas costs a quarter of a second to import)."""
     text = read_text(path)
     if not text.strip():
         raise RunFileError(path, "is empty (no header line)")
@@ -227,13 +226,27 @@ def read_table(path: Path, fmt: CsvFormat) -> pd.DataFrame:
             data[h] = _column(path, h, cells[h], float, required=False)
         except RunFileError:
             data[h] = cells[h]
+    return data
+
+
+def read_table(path: Path, fmt: CsvFormat) -> pd.DataFrame:
+    """A run's CSV file as a DataFrame (:func:`read_columns`); integer and boolean columns typed so."""
+    import pandas as pd
+
+    data = read_columns(path, fmt)
+    present = set(_header(path))
     df = pd.DataFrame(data)
     for c in fmt.columns:
-        if c.kind is int and c.name in cells:
+        if c.kind is int and c.name in present:
             df[c.name] = df[c.name].astype("int64")
-        elif c.kind is bool and c.name in cells:
+        elif c.kind is bool and c.name in present:
             df[c.name] = df[c.name].astype(bool)
     return df
+
+
+def _header(path: Path) -> list[str]:
+    first = read_text(path).splitlines()[0]
+    return [h.strip() for h in next(csv.reader([first]))]
 
 
 @dataclass
@@ -251,12 +264,13 @@ class Convergence:
 
 def read_convergence(path: Path) -> Convergence:
     """convergence.csv (see :data:`CONVERGENCE`); at least one record."""
-    df = read_table(path, CONVERGENCE)
-    if df.empty:
+    data = read_columns(path, CONVERGENCE)
+    if not data["evaluations"]:
         raise RunFileError(path, "holds no record")
-    df = df.sort_values("evaluations", kind="stable")  # keeps step interpolation valid
-    return Convergence(df["evaluations"].to_numpy(float), df["best_objective"].to_numpy(float),
-                       df["best_violation"].to_numpy(float))
+    evaluations = np.asarray(data["evaluations"], dtype=float)
+    order = np.argsort(evaluations, kind="stable")  # keeps step interpolation valid
+    return Convergence(evaluations[order], np.asarray(data["best_objective"], dtype=float)[order],
+                       np.asarray(data["best_violation"], dtype=float)[order])
 
 
 # --- result.json --------------------------------------------------------------------------------------
