@@ -38,6 +38,7 @@ from datetime import date
 from pathlib import Path
 
 import numpy as np
+from _pages import write_blocks
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "reproducibility.md"
@@ -337,12 +338,8 @@ def missions(machines: list[str], names: list[str], mode: str) -> list[str]:
 
 
 def _write_docs(block: str, lines: list[str]) -> None:
-    begin = f"<!-- BEGIN GENERATED: bench_repro {block} -->"
-    end = f"<!-- END GENERATED: bench_repro {block} -->"
-    text = DOC.read_text()
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    DOC.write_text(head + begin + "\n" + "\n".join(lines).rstrip() + "\n" + end + tail)
+    """Block ``bench_repro.NAME`` of docs/reproducibility.md (``missions pinned``: ``missions_pinned``)."""
+    write_blocks({DOC: {f"bench_repro.{block.replace(' ', '_')}": "\n".join(lines).rstrip()}})
 
 
 def main() -> None:

@@ -32,14 +32,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench_convex import machine  # the CPU model line the other benchmarks print (this script's folder)
+from _pages import write_blocks
+
+from metaopt import docblocks
+from metaopt.machine import machine_line
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "performance.md"
 CLUSTER_DOC = ROOT / "docs" / "cluster.md"
-BEGIN, END = "<!-- BEGIN GENERATED: bench_sweep -->", "<!-- END GENERATED: bench_sweep -->"
-MODEL_BEGIN = "<!-- BEGIN GENERATED: bench_sweep model -->"
-MODEL_END = "<!-- END GENERATED: bench_sweep model -->"
+BLOCK, MODEL_BLOCK = "bench_sweep", "bench_sweep.model"  # the generated blocks of the two pages
 STUDY_JOBS = 400  # study_table1: 2 optimizers x 2 planning models x 100 scenario seeds
 JOB = ["+optimizer=de", "problem=sphere", "problem.dim=5", "budget.max_evaluations=1000"]
 MISSION = ["+optimizer=iwpa", "problem=paper"]
@@ -87,13 +88,13 @@ def model_lines(lines: list[str]) -> list[str]:
     """The wall-time model of a study on N cores, from the printed tables: wall = overhead + jobs x
     (start-up + solve) / N, with each launcher's fitted per-job core-seconds of the sphere job as the
     start-up, the mission's own time as the solve, and the figures' extra process wall when drawn."""
-    machine_line = next(ln for ln in lines if ln.startswith("Machine: "))
+    machine = next(ln for ln in lines if ln.startswith("Machine: "))
     fits = {r[0]: (float(r[5]), float(r[6])) for r in _rows(lines, "") if len(r) == 8 and r[1].isdigit()}
     after = next(i for i, ln in enumerate(lines) if ln.startswith("### The mission study's job"))
     mission = {r[0]: (float(r[1]), float(r[2])) for r in _rows(lines[after:], "o") if len(r) == 4}
     solve = mission["off"][1]
     figures = mission["on"][0] - mission["off"][0]
-    out = [f"From the tables of docs/performance.md ({machine_line[len('Machine: '):].rstrip('.')}): "
+    out = [f"From the tables of docs/performance.md ({machine[len('Machine: '):].rstrip('.')}): "
            f"start-up per job = the launcher's per-job core-seconds of the sphere job (fit), solve = "
            f"{solve:.1f} s (one paper mission's own time), figures = {figures:.1f} s (the mission job's "
            f"process wall with figures minus without); wall = overhead + {STUDY_JOBS} jobs "
@@ -110,14 +111,6 @@ def model_lines(lines: list[str]) -> list[str]:
     return out
 
 
-def write_block(path: Path, begin: str, end: str, lines: list[str]) -> None:
-    text = path.read_text()
-    head, rest = text.split(begin, 1)
-    tail = rest.split(end, 1)[1]
-    path.write_text(head + begin + "\n" + "\n".join(lines) + "\n" + end + tail)
-    print(f"wrote {path.relative_to(ROOT)}")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--jobs", type=int, default=100, help="jobs of each large sweep (default 100)")
@@ -130,11 +123,10 @@ def main() -> None:
                     help="measure nothing: the model from the tables already in docs/performance.md")
     args = ap.parse_args()
     if args.model_only:
-        block = DOC.read_text().split(BEGIN, 1)[1].split(END, 1)[0].splitlines()
-        model = model_lines(block)
+        model = model_lines(docblocks.read_block(DOC, BLOCK).splitlines())
         print("\n".join(model))
         if args.write_docs:
-            write_block(CLUSTER_DOC, MODEL_BEGIN, MODEL_END, model)
+            write_blocks({CLUSTER_DOC: {MODEL_BLOCK: "\n".join(model)}})
         return
     if args.jobs <= args.workers or args.workers < 1 or args.repeats < 1:
         sys.exit("bench_sweep: need --jobs > --workers >= 1 and --repeats >= 1")
@@ -147,7 +139,7 @@ def main() -> None:
 
     command = " ".join(["python benchmarks/bench_sweep.py", *sys.argv[1:]]).replace(" --write-docs", "")
     # The machine may be shared: its load says how far the walls are from a quiet machine's.
-    emit(f"Machine: {machine()}, {os.cpu_count()} cores; run on {datetime.date.today()}, `{command}`; "
+    emit(f"{machine_line()}; run on {datetime.date.today()}, `{command}`; "
          f"load average (1 min) {os.getloadavg()[0]:.1f} at the start.")
     emit()
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
@@ -217,8 +209,7 @@ def main() -> None:
     model = model_lines(lines)
     print("\n".join(["", *model]))
     if args.write_docs:
-        write_block(DOC, BEGIN, END, lines)
-        write_block(CLUSTER_DOC, MODEL_BEGIN, MODEL_END, model)
+        write_blocks({DOC: {BLOCK: "\n".join(lines)}, CLUSTER_DOC: {MODEL_BLOCK: "\n".join(model)}})
 
 
 if __name__ == "__main__":

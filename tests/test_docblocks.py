@@ -129,10 +129,14 @@ def test_a_failed_write_leaves_the_page_whole(page, monkeypatch):
 def test_every_page_of_the_repository_parses_with_the_one_marker_style():
     pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     names = {p.relative_to(ROOT).as_posix(): db.block_names(p) for p in pages}
-    assert names["docs/results.md"] == ["run_experiments.study", "run_experiments.planning"]
-    assert names["README.md"] == ["bench_realtime"] == names["docs/performance.md"]
+    # the blocks the benchmark scripts write are where the scripts write them (pages may gain others)
+    assert {"run_experiments.study", "run_experiments.planning"} <= set(names["docs/results.md"])
+    assert names["README.md"] == ["bench_realtime"]
+    assert {"bench_realtime", "bench_sweep"} <= set(names["docs/performance.md"])
     assert names["docs/ceiling.md"] == ["bench_ceiling.seeds", "bench_ceiling.sweep"]
-    assert names["docs/baselines.md"] == ["bench_baselines.peers", "bench_baselines.wrappers"]
+    assert {"bench_baselines.peers", "bench_baselines.wrappers", "coco"} <= set(names["docs/baselines.md"])
+    assert names["docs/cluster.md"] == ["bench_sweep.model"]
+    assert len(names["docs/reproducibility.md"]) == 5
     assert names["docs/convex.md"] == [f"bench_convex.{k}" for k in ("machine", "t0", "gaps", "missions",
                                                                       "random")]
     for page in pages:  # no marker of an older style left over
