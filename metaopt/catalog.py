@@ -30,7 +30,8 @@ from metaopt.registry import make_problem, problem_parameters, register_problem
 _SCALARS = (bool, int, float, str)
 # What the scenario or the mission sets in every plan, so it is not a plan option of the config.
 _FIXED_BY_MISSION = {"self", "start", "target", "heading_deg", "threats", "n_points", "half_width_m",
-                     "threat_velocities_m_s", "threat_model", "speed_m_s", "enemy_turns", "robust_horizon_s"}
+                     "threat_velocities_m_s", "threat_model", "speed_m_s", "enemy_turns", "robust_horizon_s",
+                     "risk"}
 
 
 def _hints(obj: Any) -> dict[str, Any]:

@@ -127,6 +127,16 @@ PLANS = CsvFormat("plans.csv", (
            "replaced it (e.g. left_60)", required=False),
     Column("robust_feasible", bool, "1 when the plan is feasible under the robust threat model too",
            required=False, write=lambda v: str(int(v))),
+    Column("hit_probability", float, "the risk model's estimated probability that the plan is hit within its "
+           "check horizon (empty under the other threat models)", required=False, write=_full),
+    Column("realised_hit", float, "1 when the true enemies would have hit UAV0 flying the plan as planned "
+           "over its check horizon, else 0", required=False, write=_g),
+    Column("check_horizon_s", float, "the plan time the hit probability and the realised hit count: the risk "
+           "horizon, or less when the target's prediction comes in range sooner (s)", required=False,
+           write=_g),
+    Column("escape_passed", bool, "under the escape fallback: 1 when some escape manoeuvre stayed clear from "
+           "where the plan leaves UAV0 after the control period (empty: not checked)", required=False,
+           write=lambda v: str(int(v))),
 ))
 # plans.csv continues with one column per key of the plans' PlanRecord.extra (e.g. lower_bound from the
 # convex reference), in first-seen order, empty where a plan has no such value.
@@ -185,7 +195,11 @@ def write_plans(out_dir: Path, plans: Sequence[PlanRecord]) -> Path:
     for p in plans:
         head = [p.t_s]
         tail = [p.objective, p.paper_cost, p.violation, p.feasible, p.evaluations, p.iterations, p.wall_s,
-                p.stop_reason, p.replan_s, p.flown, p.robust_feasible] + [p.extra.get(k) for k in extra]
+                p.stop_reason, p.replan_s, p.flown, p.robust_feasible,
+                None if math.isnan(p.hit_probability) else p.hit_probability,
+                None if math.isnan(p.realised_hit) else p.realised_hit,
+                None if math.isnan(p.check_horizon_s) else p.check_horizon_s,
+                p.escape_passed if p.escape_checked else None] + [p.extra.get(k) for k in extra]
         rows.extend([*head, i, x, y, *tail] for i, (x, y) in enumerate(p.waypoints_m))
     return write_table(out_dir, PLANS, rows, extra)
 
@@ -367,7 +381,9 @@ RESULT_FIELDS: dict[str, tuple[str, bool]] = {
     "turn_violations": (_INT, False), "flown_length_m": (_NUMBER, False), "evaluations": (_INT, False),
     "evaluations_per_plan_median": (_NUMBER, False), "plan_seconds_median": (_NUMBER, False),
     "plan_seconds_max": (_NUMBER, False), "infeasible_plans": (_INT, False), "deadline_hits": (_INT, False),
-    "first_plan": (_DICT, True), "scenario": (_DICT, False),
+    "first_plan": (_DICT, True), "scenario": (_DICT, False), "seconds_outside_airspace": (_NUMBER, False),
+    "viability_overrides": (_INT, False), "escape_checked_plans": (_INT, False),
+    "escape_passed_plans": (_INT, False),
     # a static problem
     "objective": (_NUMBER, True), "violation": (_NUMBER, True), "feasible": (_BOOL, False),
     "iterations": (_INT, False), "stop_reason": (_STR, False), "wall_s": (_NUMBER, False),
@@ -490,6 +506,10 @@ def mission_summary(result: MissionResult, scenario: Scenario, meta: Mapping[str
         "guidance_saturated_s": int(result.guidance_saturated_s),
         "fallback_plans": int(result.fallbacks),
         "robust_feasible_plans": sum(p.robust_feasible for p in result.plans),
+        "seconds_outside_airspace": float(result.seconds_outside_airspace),
+        "viability_overrides": int(result.viability_overrides),
+        "escape_checked_plans": int(result.escape_checks),
+        "escape_passed_plans": int(result.escape_passes),
         "planning": dict(result.planning),
         "evaluations": int(result.evaluations),
         "evaluations_per_plan_median": float(statistics.median(evals)) if evals else 0.0,

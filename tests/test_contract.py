@@ -3,12 +3,14 @@ covered by registering it): exact evaluation and iteration budgets, a best-so-fa
 where the run ended, the best point ever evaluated as the result, the 'death' rule, bounds, seeds, and
 a YAML config that lists every parameter with its dataclass default.
 
-Each optimizer is run on the first problem it accepts (``check_problem``): a constrained toy problem,
-else the UAV plan at t = 0 (the convex reference solves only those)."""
+Each optimizer is run on the first problem it accepts (``check_problem``) of each entry of
+:data:`PROBLEMS`: a constrained toy problem, and the UAV plan at t = 0 in the controls encoding under the
+risk threat model; else the UAV plan at t = 0 of the paper (the convex reference solves only those)."""
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -29,6 +31,18 @@ def _paper_t0():
     from metaopt.problems.uav import paper_t0
 
     return paper_t0()
+
+
+@functools.cache
+def controls_risk():
+    """The paper's plan at t = 0 in the controls encoding under the risk threat model."""
+    from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+
+    m = UavOnlinePathProblem(Scenario.paper(), threat_model="risk", encoding="controls")
+    return m.instance(*m.initial_state())
+
+
+PROBLEMS = [Trap, controls_risk]  # what the contract runs on (see the module docstring)
 
 
 def problem_for(name: str, preferred=Trap):
@@ -55,8 +69,9 @@ def recorded(name: str, preferred=Trap, **kw):
 
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("budget", [1, 13, 99, 100, 101, 1237])  # 100: the largest default population
-def test_max_evaluations_never_exceeded_and_exact_when_it_stops_the_run(name, budget):
-    subject, proxy = recorded(name)
+@pytest.mark.parametrize("preferred", PROBLEMS)
+def test_max_evaluations_never_exceeded_and_exact_when_it_stops_the_run(name, budget, preferred):
+    subject, proxy = recorded(name, preferred)
     res = metaopt.make(name).minimize(subject, Budget(max_evaluations=budget), 0)
     assert proxy.rows == res.evaluations <= budget
     if res.stop_reason != "completed":  # an algorithm may end on its own before the budget
@@ -110,8 +125,9 @@ def test_max_seconds_returns_the_best_so_far(name):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_history_is_monotone_under_the_ranking(name):
-    res = metaopt.make(name).minimize(problem_for(name), Budget(max_evaluations=600), 1)
+@pytest.mark.parametrize("preferred", PROBLEMS)
+def test_history_is_monotone_under_the_ranking(name, preferred):
+    res = metaopt.make(name).minimize(problem_for(name, preferred), Budget(max_evaluations=600), 1)
     h, rank = res.history, Ranking()
     assert np.all(np.diff(h.evaluations) > 0)
     for k in range(1, len(h.evaluations)):
@@ -160,10 +176,11 @@ def test_bounds_never_left(name):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_same_seed_same_result_and_no_global_randomness(name):
+@pytest.mark.parametrize("preferred", PROBLEMS)
+def test_same_seed_same_result_and_no_global_randomness(name, preferred):
     np.random.seed(123)  # noqa: NPY002
     state = np.random.get_state()  # noqa: NPY002
-    p = problem_for(name)
+    p = problem_for(name, preferred)
     runs = [metaopt.make(name).minimize(p, Budget(max_evaluations=400), s)
             for s in (7, 7, np.random.default_rng(7))]
     a = runs[0]

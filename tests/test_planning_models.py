@@ -2,6 +2,7 @@
 the evasive fallback, and the robust model's guarantee."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -422,7 +423,7 @@ def test_fly_path_replays_a_heading_sequence_exactly():
 
 
 @pytest.mark.parametrize("kw, match", [
-    ({"threat_model": "psychic"}, "threat_model='psychic': allowed values are static, predicted, robust"),
+    ({"threat_model": "psychic"}, "threat_model='psychic': allowed values are static, predicted, robust, risk"),
     ({"target_model": "past"}, "target_model='past'"),
     ({"encoding": "spline"}, "encoding='spline'"),
     ({"fallback": "pray"}, "fallback='pray'"),
@@ -435,9 +436,18 @@ def test_fly_path_replays_a_heading_sequence_exactly():
     ({"robust_horizon_s": -1.0}, "robust_horizon_s=-1.0"),
     ({"threat_margin_m": math.nan}, "threat_margin_m=nan"),
     ({"warm_start": "yes"}, "warm_start='yes'"),
+    ({"risk_samples": 0}, "risk_samples=0: must be an integer in [1, 65536]"),
+    ({"risk_samples": 2.5}, "risk_samples=2.5"),
+    ({"risk_samples": True}, "risk_samples=True"),
+    ({"risk_bound": 1.0}, "risk_bound=1.0: must be a probability in [0, 1)"),
+    ({"risk_bound": -0.1}, "risk_bound=-0.1"),
+    ({"risk_bound": math.nan}, "risk_bound=nan"),
+    ({"risk_horizon_s": 0.5}, "risk_horizon_s=0.5: must be a number of seconds in [1, 600]"),
+    ({"risk_horizon_s": math.inf}, "risk_horizon_s=inf"),
+    ({"controls_step_s": 0.0}, "controls_step_s=0.0"),
 ])
 def test_planning_model_rejects_bad_values_in_one_line(kw, match):
-    with pytest.raises(ValueError, match=match.replace("(", r"\(").replace(")", r"\)")) as e:
+    with pytest.raises(ValueError, match=re.escape(match)) as e:
         PlanningModel(**kw)
     assert "\n" not in str(e.value)
     with pytest.raises(ValueError, match=list(kw)[0]):
@@ -533,15 +543,22 @@ def test_default_model_is_the_measured_one_and_paper_model_the_papers():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("args, message", [
-    (["problem.threat_model=psychic"], "problem.threat_model='psychic': allowed values are static, predicted, robust"),
+    (["problem.threat_model=psychic"],
+     "problem.threat_model='psychic': allowed values are static, predicted, robust, risk"),
     (["problem.horizon_m=-5"], "problem.horizon_m=-5.0: must be a positive number of metres or null"),
-    (["problem.encoding=spline"], "problem.encoding='spline': allowed values are equal_step, heading"),
+    (["problem.encoding=spline"], "problem.encoding='spline': allowed values are equal_step, heading, controls"),
     (["problem.target_model=future"], "problem.target_model='future'"),
     (["problem.fallback=pray"], "problem.fallback='pray'"),
     (["problem.encoding=heading", "problem.heading_step_m=100"], "step_m=100: must be >= min_segment_m=500"),
     (["+optimizer=convex"], "convex supports threat_model=static only"),
     (["+optimizer=convex", "problem=paper_literal", "problem.encoding=heading"],
      "convex supports encoding=equal_step only"),
+    (["+optimizer=convex", "problem=paper_literal", "problem.threat_model=risk"],
+     "convex supports threat_model=static only"),
+    (["problem.risk_samples=0"], "problem.risk_samples=0: must be an integer in [1, 65536]"),
+    (["problem.risk_bound=1.5"], "problem.risk_bound=1.5: must be a probability in [0, 1)"),
+    (["problem.risk_horizon_s=0.2"], "problem.risk_horizon_s=0.2: must be a number of seconds in [1, 600]"),
+    (["problem.controls_step_s=1.5"], "problem.controls_step_s=1.5: must be a positive multiple of 1.0 s"),
 ])
 def test_cli_refuses_bad_planning_input_in_one_line(tmp_path, args, message):
     import subprocess

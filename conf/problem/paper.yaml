@@ -26,3 +26,7 @@ fallback_horizon_s: 5.0         # window of the evasive fallback, seconds
 fallback_threat_model: null     # model of the fallback's check; null: the planning model
 threat_margin_m: 0.0            # added to threat radii when planning (not when checking hits); 0 = paper
 warm_start: false               # start each search from the previous plan
+controls_step_s: 2.0            # seconds each turn command of the controls encoding is held
+risk_samples: 48                # risk model: sampled futures per threat and replan
+risk_horizon_s: 15.0            # risk model: seconds of plan time checked
+risk_bound: 0.1                 # risk model: largest estimated hit probability of a plan

@@ -7,7 +7,11 @@ The rule, per time step (1 s):
 2. the aim point lies one step of flight (``speed * dt``) further along the plan, or straight on past its
    end (pure pursuit with a lookahead of one step);
 3. turn toward the aim point, by at most ``max_turn_deg`` (the command saturates at the limit), and fly
-   straight at that heading for the whole step.
+   straight at that heading for the whole step;
+4. keep the airspace (when ``half_width_m`` is set): if that step would end in a state that is not
+   viable (no turn at the limit keeps the aircraft inside from there, see :mod:`.airspace`), turn at
+   the limit to a side that is, the one nearest the command. From a viable state such a side exists
+   (the circle it turns on is the one that made it viable), so UAV0 never leaves the square.
 
 A plan that starts at UAV0 with a first segment within the turn limit of its heading and longer than one
 step (every feasible plan of both encodings, the default 1 s control period) is therefore flown exactly
@@ -23,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .airspace import VIABLE_TOLERANCE_M, circle_excess_m
 from .geometry import point_segment_distance, wrap_deg
 
 
@@ -77,6 +82,7 @@ class Command:
     heading_deg: float
     wanted_deg: float
     progress_m: float
+    kept_airspace: bool = False  # the airspace rule overrode the pursuit's turn
 
     @property
     def saturated(self) -> bool:
@@ -88,10 +94,12 @@ class Command:
 class PursuitGuidance:
     """Pure pursuit of the plan with a one-step lookahead, turn-rate limited (see the module docstring).
 
-    ``max_turn_deg`` is the largest heading change per step of ``dt_s`` seconds.
+    ``max_turn_deg`` is the largest heading change per step of ``dt_s`` seconds; ``half_width_m`` the
+    airspace to keep (``None``: no airspace rule).
     """
 
     max_turn_deg: float = 30.0
+    half_width_m: float | None = None
 
     def command(self, path_m: NDArray[np.float64], position_m: NDArray[np.float64], heading_deg: float,
                 progress_m: float, step_m: float) -> Command:
@@ -104,4 +112,26 @@ class PursuitGuidance:
         else:
             wanted = math.degrees(math.atan2(offset[1], offset[0]))
         turn = float(np.clip(wrap_deg(wanted - heading_deg), -self.max_turn_deg, self.max_turn_deg))
-        return Command(float(wrap_deg(heading_deg + turn)), float(wrap_deg(wanted)), arc)
+        kept = False
+        if self.half_width_m is not None:
+            turn, kept = self._keep_viable(position_m, heading_deg, turn, step_m)
+        return Command(float(wrap_deg(heading_deg + turn)), float(wrap_deg(wanted)), arc, kept)
+
+    def _keep_viable(self, position_m: NDArray[np.float64], heading_deg: float, turn_deg: float,
+                     step_m: float) -> tuple[float, bool]:
+        """The turn, or a turn at the limit when the turn's step would end in a state that is not viable."""
+        assert self.half_width_m is not None
+        options = [turn_deg, self.max_turn_deg, -self.max_turn_deg]
+        excess = []
+        for t in options:
+            h = math.radians(heading_deg + t)
+            end = np.asarray(position_m, dtype=float) + step_m * np.array([math.cos(h), math.sin(h)])
+            excess.append(float(circle_excess_m(end, heading_deg + t, step_m, self.max_turn_deg,
+                                                self.half_width_m).min()))
+        if excess[0] <= VIABLE_TOLERANCE_M:
+            return turn_deg, False
+        # the viable limit turn nearest the command; if neither is (a state that was not viable to
+        # begin with), the one whose circle pokes out least
+        best = min((1, 2), key=lambda k: (excess[k] > VIABLE_TOLERANCE_M, abs(options[k] - turn_deg),
+                                          excess[k]))
+        return options[best], True

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from .kernel_numpy import EQUAL_STEP, ROBUST, STATIC, CostParams
+from .kernel_numpy import EQUAL_STEP, RISK, ROBUST, STATIC, CostParams
 
 _RAD_TO_DEG = 180.0 / math.pi
 _DEG_TO_RAD = math.pi / 180.0
@@ -126,6 +126,7 @@ def _threat_segment(xa, ya, xb, yb, ta, tb, j, threats, vel, dev, mode, constrai
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
 def _cost_equal_step(Y, threats, vel, dev, prm, out):  # pragma: no cover - compiled
     mode = int(prm[_MODE])
+    constrained = mode != RISK  # under risk the threats are the risk check's
     dx = prm[_DX]
     speed = prm[_SPEED]
     start_offset = prm[_START_OFF]
@@ -201,7 +202,7 @@ def _cost_equal_step(Y, threats, vel, dev, prm, out):  # pragma: no cover - comp
             xa[:] = x0
             xb[:] = x1
             for j in range(n_threats):
-                _threat_segment(xa, y0, xb, y1, ta, tb, j, threats, vel, dev, mode, True, floor,
+                _threat_segment(xa, y0, xb, y1, ta, tb, j, threats, vel, dev, mode, constrained, floor,
                                 threat_sum, viol, n)
 
     for i in range(n):
@@ -214,6 +215,7 @@ def _cost_equal_step(Y, threats, vel, dev, prm, out):  # pragma: no cover - comp
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
 def _cost_heading(Y, threats, vel, dev, prm, out):  # pragma: no cover - compiled
     mode = int(prm[_MODE])
+    constrained = mode != RISK
     step = prm[_STEP]
     speed = prm[_SPEED]
     sx, sy, c, s_ = prm[_SX], prm[_SY], prm[_COS], prm[_SIN]
@@ -262,7 +264,7 @@ def _cost_heading(Y, threats, vel, dev, prm, out):  # pragma: no cover - compile
             oy = max(abs(wy) - half, 0.0)
             viol[i] += math.sqrt(ox * ox + oy * oy) * inv_half
         for j in range(n_threats):
-            _threat_segment(xa, ya, xb, yb, ta, tb, j, threats, vel, dev, mode, True, floor,
+            _threat_segment(xa, ya, xb, yb, ta, tb, j, threats, vel, dev, mode, constrained, floor,
                             threat_sum, viol, n)
         xa[:] = xb
         ya[:] = yb

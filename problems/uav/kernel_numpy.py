@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 EQUAL_STEP, HEADING = 0, 1
 STATIC, MOVING, ROBUST = 0, 1, 2
+RISK = 3  # predicted distances in the objective; the threat constraint is the risk check's
 
 
 class CostParams(NamedTuple):
@@ -39,7 +40,7 @@ class CostParams(NamedTuple):
     """
 
     encoding: int  # EQUAL_STEP or HEADING
-    threat_mode: int  # STATIC, MOVING (predicted) or ROBUST
+    threat_mode: int  # STATIC, MOVING (predicted), ROBUST or RISK
     seg_dx_m: float  # equal step: station spacing along x'
     end_x_m: float  # the plan's end point E is (end_x_m, 0)
     step_m: float  # heading: length of each step
@@ -125,8 +126,9 @@ def evaluate_numpy(
     for d, r in zip(d_all, p.threats[:, 2], strict=True):
         threat_sum += (r / np.maximum(d, p.distance_floor_m)).sum(axis=1)
         # d == r is already a breach (eq. 5 is strict), so each breach adds at least `tiny`.
-        dc = d[:, :constrained]
-        violation += np.where(dc <= r, np.maximum((r - dc) / r, tiny), 0.0).sum(axis=1)
+        if p.threat_mode != RISK:
+            dc = d[:, :constrained]
+            violation += np.where(dc <= r, np.maximum((r - dc) / r, tiny), 0.0).sum(axis=1)
 
     objective = (
         p.weight_turn * p.turn_scale * turn_sum

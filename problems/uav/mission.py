@@ -11,19 +11,26 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, fields, replace
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from . import fallback, models
+from . import airspace, audit, fallback, models, risk
+from .controls import ControlsProblem
 from .geometry import wrap_deg
 from .guidance import PursuitGuidance, distance_to_path
 from .options import MissionOptions, PlanningModel, PlanOptions, is_real
 from .planning import EqualStepProblem, HeadingProblem, PlanProblem
+from .records import MissionResult, PlanRecord
 from .scenario import Scenario
 from .simulation import Track, closest_approach, fly_straight, move_reflecting
+
+__all__ = ["OUTCOMES", "MissionResult", "PlanRecord", "UavOnlinePathProblem"]
+# The risk model's samples come from the run's seed sequence through this spawn key: a child the
+# per-replan spawning of the optimizer's streams (keys 0, 1, 2, ...) never reaches.
+RISK_SPAWN_KEY = 2**32
 
 OUTCOMES = ("success", "shot_down", "timeout")
 
@@ -41,69 +48,6 @@ class _Optimizer(Protocol):
     def minimize(
         self, problem: Any, budget: Any, rng: np.random.Generator, callback: Any = None
     ) -> _Result: ...
-
-
-@dataclass
-class PlanRecord:
-    """One replan: when, the planned waypoints ``(K, 2)`` in metres, and what it cost to find.
-
-    ``flown`` is ``plan`` or the name of the evasive manoeuvre flown instead; ``flown_path_m`` is what
-    the aircraft followed. ``robust_feasible`` says whether the plan holds under the ``robust`` model too.
-    """
-
-    t_s: float
-    waypoints_m: NDArray[np.float64]
-    objective: float
-    violation: float
-    paper_cost: float
-    feasible: bool
-    evaluations: int
-    iterations: int
-    wall_s: float
-    distance_to_target_m: float
-    stop_reason: str = ""
-    flown: str = "plan"
-    robust_feasible: bool = False
-    flown_path_m: NDArray[np.float64] | None = None
-    replan_s: float = 0.0  # the whole replan: instance, optimizer, checks and fallback (wall_s: optimizer)
-    extra: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass
-class MissionResult:
-    """What a mission produced.
-
-    ``trajectory`` rows are ``(t_s, aircraft, x_m, y_m, heading_deg, plan_deviation_m)``; the deviation
-    (UAV0's distance from the path it was following) is NaN for the other aircraft.
-    """
-
-    outcome: str
-    terminal_time_s: float
-    trajectory: list[tuple[float, str, float, float, float, float]]
-    plans: list[PlanRecord]
-    min_threat_clearance_m: float
-    max_turn_deg: float
-    turn_violations: int  # seconds whose heading change exceeded the turn limit
-    flown_length_m: float
-    max_plan_deviation_m: float = 0.0
-    mean_plan_deviation_m: float = 0.0
-    guidance_saturated_s: int = 0  # seconds in which the turn limit cut the guidance command short
-    planning: dict[str, Any] = field(default_factory=dict)
-    first_plan: Any = None  # the optimizer's full result for the plan at t = 0 (with its history)
-    first_problem: PlanProblem | None = None
-
-    @property
-    def evaluations(self) -> int:
-        return sum(p.evaluations for p in self.plans)
-
-    @property
-    def replans(self) -> int:
-        return len(self.plans)
-
-    @property
-    def fallbacks(self) -> int:
-        """Replans whose plan was replaced by an evasive manoeuvre."""
-        return sum(p.flown != "plan" for p in self.plans)
 
 
 class UavOnlinePathProblem:
@@ -153,7 +97,17 @@ class UavOnlinePathProblem:
         self.threat_margin_m = self.planning.threat_margin_m
         self.problem_options = dict(problem_options)
         self.max_turn_deg = float(self.problem_options.get("max_turn_deg", PlanOptions.max_turn_deg))
-        self.guidance = PursuitGuidance(self.max_turn_deg)
+        self.guidance = PursuitGuidance(self.max_turn_deg, scenario.half_width_m)
+        hold = self.planning.controls_step_s / dt
+        if abs(hold - round(hold)) > 1e-9:
+            raise ValueError(f"controls_step_s={self.planning.controls_step_s}: must be a positive multiple "
+                             f"of {dt} s")
+        self.controls_hold_steps = int(round(hold))
+        pm = self.planning
+        self.uses_risk = "risk" in (pm.threat_model, pm.fallback_threat_model)
+        # the samples cover the risk horizon and the escape check's window
+        self.sample_duration_s = max(pm.risk_horizon_s, self.control_period_s + pm.fallback_horizon_s
+                                     if pm.fallback == "escape" else 0.0)
         # Fail on bad options now rather than at the first replan, and load the compiled kernel now so
         # that compilation is not charged to the first plan's wall time.
         first = self.instance(*self.initial_state())
@@ -182,32 +136,60 @@ class UavOnlinePathProblem:
                                     sc.uav.radius_m, sc.half_width_m)
         return point
 
+    def sample_threats(self, positions_m: NDArray[np.float64], velocities_m_s: NDArray[np.float64],
+                       t_s: float, rng: np.random.Generator) -> risk.ThreatSamples:
+        """The ``risk`` model's sampled futures of the threats from this state at mission time ``t_s``."""
+        sc = self.scenario
+        rule = models.EnemyTurnRule.at(t_s, sc.turn_interval_s, sc.max_yaw_change_deg, sc.half_width_m)
+        radii = [a.radius_m + self.planning.threat_margin_m for a in sc.threats]
+        return risk.sample_threats(positions_m[2:], velocities_m_s[2:], radii, rule,
+                                   self.planning.risk_samples, self.sample_duration_s, rng)
+
+    def risk_setting(self, positions_m: NDArray[np.float64],
+                     velocities_m_s: NDArray[np.float64]) -> risk.RiskSetting:
+        """The ``risk`` model's bound, horizon and the target's prediction in this state."""
+        sc, pm = self.scenario, self.planning
+        return risk.RiskSetting(pm.risk_bound, pm.risk_horizon_s, tuple(positions_m[1]),
+                                tuple(velocities_m_s[1]), sc.uav.radius_m, sc.uav.speed_m_s)
+
     def instance(
         self, positions_m: NDArray[np.float64], velocities_m_s: NDArray[np.float64],
         uav_heading_deg: float | None = None, t_s: float = 0.0, threat_model: str | None = None,
-    ) -> PlanProblem:
+        samples: risk.ThreatSamples | None = None,
+    ) -> Any:
         """The plan to solve for the given state (rows in :attr:`Scenario.aircraft` order) at mission
-        time ``t_s``; ``threat_model`` overrides the model's (to check a plan under another one)."""
+        time ``t_s``; ``threat_model`` overrides the model's (to check a plan under another one).
+        ``samples`` are the ``risk`` model's (drawn from seed 0 when not given: a mission draws its own,
+        see :meth:`run`)."""
         sc = self.scenario
         pm = self.planning
+        model = threat_model or pm.threat_model
         if uav_heading_deg is None:
             uav_heading_deg = math.degrees(math.atan2(velocities_m_s[0, 1], velocities_m_s[0, 0]))
-        # An evasive manoeuvre can take UAV0 out of the airspace: it then plans from the nearest point of
-        # the airspace, which the guidance steers it back toward.
+        # A plan starts inside the airspace (the guidance keeps UAV0 there); the clip only guards
+        # against rounding at a wall.
         start = np.clip(positions_m[0], -sc.half_width_m, sc.half_width_m)
-        end = models.plan_end(start, self.aim(positions_m, velocities_m_s), pm.horizon_m)
         threats = [
             (positions_m[2 + j, 0], positions_m[2 + j, 1], a.radius_m + pm.threat_margin_m)
             for j, a in enumerate(sc.threats)
         ]
         options: dict[str, Any] = {
-            "threat_velocities_m_s": velocities_m_s[2:], "threat_model": threat_model or pm.threat_model,
+            "threat_velocities_m_s": velocities_m_s[2:], "threat_model": model,
             "speed_m_s": sc.uav.speed_m_s, "half_width_m": sc.half_width_m,
             "enemy_turns": models.EnemyTurnRule.at(t_s, sc.turn_interval_s, sc.max_yaw_change_deg,
                                                    sc.half_width_m),
             "robust_horizon_s": pm.robust_horizon_s,
             **self.problem_options,
         }
+        if model == "risk":
+            if samples is None:
+                samples = self.sample_threats(positions_m, velocities_m_s, t_s, np.random.default_rng(0))
+            options["risk"] = (samples, self.risk_setting(positions_m, velocities_m_s))
+        if pm.encoding == "controls":
+            return ControlsProblem(start, uav_heading_deg, positions_m[1], velocities_m_s[1], threats,
+                                   self.n_points, hold_steps=self.controls_hold_steps,
+                                   range_m=sc.uav.radius_m, step_s=sc.time_step_s, **options)
+        end = models.plan_end(start, self.aim(positions_m, velocities_m_s), pm.horizon_m)
         if pm.encoding == "heading":
             return HeadingProblem(start, end, uav_heading_deg, threats, self.n_points,
                                   step_m=pm.heading_step_m, **options)
@@ -243,7 +225,9 @@ class UavOnlinePathProblem:
             uav_track = flight.fly()
             if flight.move_enemies(uav_track):
                 break
-        return flight.result()
+        result = flight.result()
+        audit.realised_hits(self, result, scenario_seed)
+        return result
 
     def enemy_future(self, scenario_seed: int = 0, duration_s: float | None = None) -> list[list[Track]]:
         """The enemies' motion, which no plan changes: for each time step, one :class:`Track` per enemy
@@ -294,6 +278,7 @@ class _Flight:
         self.radii = np.array([a.radius_m for a in sc.threats])
         self.speeds = np.array([a.speed_m_s for a in sc.aircraft])
         self.plan_seeds = np.random.SeedSequence(seed)
+        self.risk_seeds = np.random.SeedSequence(seed, spawn_key=(RISK_SPAWN_KEY,))
         self.enemy_rng = np.random.default_rng(np.random.SeedSequence(scenario_seed))
         self.turn_every = int(round(sc.turn_interval_s / self.dt))
         self.pos, self.vel = mission.initial_state()
@@ -302,7 +287,7 @@ class _Flight:
         self.trajectory: list[tuple[float, str, float, float, float, float]] = []
         self.plans: list[PlanRecord] = []
         self.first_plan: Any = None
-        self.first_problem: PlanProblem | None = None
+        self.first_problem: Any = None
         self.path: NDArray[np.float64] | None = None  # what UAV0 follows
         self.progress_m = 0.0
         self.deviation_m = 0.0
@@ -310,6 +295,8 @@ class _Flight:
         self.saturated = 0
         self.min_clearance = math.inf
         self.flown_length = 0.0
+        self.outside_s = 0.0
+        self.kept_airspace = 0
         self.outcome, self.terminal = "timeout", mission.max_time_s
 
     @property
@@ -333,35 +320,53 @@ class _Flight:
         return False
 
     def replan(self, optimizer: _Optimizer, budget: Any,
-               reference: Callable[[PlanProblem], dict[str, float]] | None) -> PlanRecord:
+               reference: Callable[[Any], dict[str, float]] | None) -> PlanRecord:
         """Build the plan for the current state, solve it, and choose what to fly."""
         start = time.perf_counter()
         m = self.mission
-        problem = m.instance(self.pos, self.vel, self.heading[0], self.t)
+        pm = m.planning
+        samples = None
+        if m.uses_risk:  # the planner's own stream, never the optimizer's nor the enemies'
+            samples = m.sample_threats(self.pos, self.vel, self.t,
+                                       np.random.default_rng(self.risk_seeds.spawn(1)[0]))
+        problem = m.instance(self.pos, self.vel, self.heading[0], self.t, samples=samples)
         rng = np.random.default_rng(self.plan_seeds.spawn(1)[0])
         kwargs: dict[str, Any] = {}
-        if m.planning.warm_start and self.path is not None:
+        if pm.warm_start and self.path is not None:
             kwargs["x0"] = problem.encode(self._remaining_path())[None]
         t0 = time.perf_counter()
         res = optimizer.minimize(problem, budget, rng, **kwargs)
         wall = time.perf_counter() - t0
         x = np.asarray(res.x, dtype=float).reshape(1, -1)
         plan = problem.waypoints(x)[0]
-        if m.planning.threat_model == "robust":
+        if pm.threat_model == "robust":
             robust_ok = bool(res.feasible)
         else:
             robust_ok = bool(m.instance(self.pos, self.vel, self.heading[0], self.t, "robust")
                              .evaluate(x).violation[0] == 0.0)
-        flown, path = "plan", plan
-        if m.planning.fallback == "evasive":
-            flown, path = self._safest(problem, plan)
+        flown, path, checked, passed = "plan", plan, False, False
+        if pm.fallback != "none":
+            check = problem
+            if pm.fallback_threat_model not in (None, problem.threat_model):
+                check = m.instance(self.pos, self.vel, self.heading[0], self.t, pm.fallback_threat_model,
+                                   samples=samples)
+            args = (check, plan, self.pos[0], float(self.heading[0]), self.speeds[0], m.max_turn_deg)
+            if pm.fallback == "evasive":
+                flown, path = fallback.safest(*args, pm.fallback_horizon_s, self.dt)
+            else:
+                flown, path, passed = fallback.escape(*args, pm.fallback_horizon_s, m.control_period_s,
+                                                      self.dt)
+                checked = True
+        hit_p = float(problem.hit_probability(x)[0]) if problem.threat_model == "risk" else math.nan
         rec = PlanRecord(
             t_s=self.t, waypoints_m=plan, objective=float(res.objective), violation=float(res.violation),
             paper_cost=float(problem.paper_cost(x)[0]), feasible=bool(res.feasible),
             evaluations=int(res.evaluations), iterations=int(res.iterations), wall_s=wall,
             distance_to_target_m=float(np.hypot(*(self.pos[1] - self.pos[0]))),
             stop_reason=str(getattr(res, "stop_reason", "")), flown=flown, robust_feasible=robust_ok,
-            flown_path_m=path, extra=dict(getattr(res, "extra", {}) or {}),
+            flown_path_m=path, extra=dict(getattr(res, "extra", {}) or {}), hit_probability=hit_p,
+            check_horizon_s=audit.check_horizon_s(m, plan, self.pos[1], self.vel[1]),
+            escape_checked=checked, escape_passed=passed,
         )
         rec.replan_s = time.perf_counter() - start
         if reference is not None:
@@ -378,15 +383,6 @@ class _Flight:
         cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(self.path, axis=0).T))])
         ahead = self.path[cum > self.progress_m + 1e-9]
         return np.vstack([self.pos[0], ahead]) if len(ahead) else np.vstack([self.pos[0], self.path[-1:]])
-
-    def _safest(self, problem: PlanProblem, plan: NDArray[np.float64]) -> tuple[str, NDArray[np.float64]]:
-        """The plan, or what the fallback flies instead (checked under the fallback's threat model)."""
-        m = self.mission
-        pm = m.planning
-        if pm.fallback_threat_model not in (None, problem.threat_model):
-            problem = m.instance(self.pos, self.vel, self.heading[0], self.t, pm.fallback_threat_model)
-        return fallback.safest(problem, plan, self.pos[0], float(self.heading[0]), self.speeds[0],
-                               m.max_turn_deg, pm.fallback_horizon_s)
 
     def turn_enemies(self) -> None:
         """Enemies change course every turn interval before the next step (docs/problem.md, section 2)."""
@@ -406,7 +402,10 @@ class _Flight:
         cmd = self.mission.guidance.command(self.path, self.pos[0], float(self.heading[0]), self.progress_m,
                                             step_m)
         self.saturated += cmd.saturated
+        self.kept_airspace += cmd.kept_airspace
         track = fly_straight(self.pos[0], cmd.heading_deg, self.speeds[0], self.dt)
+        self.outside_s += airspace.seconds_outside(track.points_m[0], track.points_m[-1], self.dt,
+                                                   self.sc.half_width_m)
         self.heading[0] = cmd.heading_deg
         self.vel[0] = self.speeds[0] * np.array([math.cos(math.radians(cmd.heading_deg)),
                                                  math.sin(math.radians(cmd.heading_deg))])
@@ -464,5 +463,6 @@ class _Flight:
             flown_length_m=self.flown_length, max_plan_deviation_m=float(devs.max()),
             mean_plan_deviation_m=float(devs.mean()), guidance_saturated_s=int(self.saturated),
             planning=asdict(self.mission.planning), first_plan=self.first_plan,
-            first_problem=self.first_problem,
+            first_problem=self.first_problem, seconds_outside_airspace=self.outside_s,
+            viability_overrides=self.kept_airspace,
         )

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-THREAT_MODELS = ("static", "predicted", "robust")
+THREAT_MODELS = ("static", "predicted", "robust", "risk")
 TARGET_MODELS = ("current", "predicted")
-ENCODINGS = ("equal_step", "heading")
-FALLBACKS = ("none", "evasive")
+ENCODINGS = ("equal_step", "heading", "controls")
+FALLBACKS = ("none", "evasive", "escape")
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,28 @@ def turn_deviation_table(speed_m_s: float, rule: EnemyTurnRule, duration_s: floa
         t_turn += rule.turn_interval_s
         k += 1
     return dev
+
+
+def deviation_tables(threats_m: NDArray[np.float64], velocities_m_s: NDArray[np.float64], rule: EnemyTurnRule,
+                     duration_s: float, half_width_m: float,
+                     horizon_s: float | None = None) -> NDArray[np.float64]:
+    """The robust bound of each threat (rows ``(x, y, radius)`` and their velocities) at plan times
+    0, 1, 2, ... s covering ``duration_s``: :func:`turn_deviation_table` plus the wall term of
+    :func:`deviation_bound_m`, frozen from ``horizon_s`` on when given. Shape ``(J, K)``."""
+    rows = []
+    for (x, y, _), v in zip(threats_m, velocities_m_s, strict=True):
+        turn = turn_deviation_table(float(np.hypot(*v)), rule, duration_s)
+        times = np.arange(len(turn), dtype=float)
+        wall = 2.0 * outside_distance_m(np.array([x, y]) + v * times[:, None], half_width_m)
+        # The wall term is convex in time, so interpolating its samples linearly over-estimates it:
+        # the table stays an upper bound between samples.
+        dev = turn + wall
+        if horizon_s is not None:
+            # frozen from the cap on; the sample before it is the last that may grow, so the cap
+            # never cuts the bound short of its own time
+            dev = np.minimum(dev, np.interp(horizon_s, times, dev))
+        rows.append(dev)
+    return np.array(rows) if rows else np.zeros((0, 2))
 
 
 def outside_distance_m(points_m: ArrayLike, half_width_m: float) -> NDArray[np.float64]:

@@ -22,6 +22,7 @@ import numpy as np
 from . import models
 
 YAW_UNITS = ("deg", "rad")
+MAX_RISK_SAMPLES = 65536  # bounds the samples' memory (about 0.8 kB per sample at a 15 s horizon)
 KERNELS = ("auto", "numpy", "numba")
 
 
@@ -117,20 +118,29 @@ class PlanningModel:
     The defaults are the model that measured best on the tuning seeds (docs/results.md says which seeds
     and what it measured); :data:`PAPER_MODEL` is the paper's.
 
-    threat_model : ``static`` (the paper), ``predicted`` or ``robust`` (see :mod:`.models`).
+    threat_model : ``static`` (the paper), ``predicted``, ``robust`` (see :mod:`.models`) or ``risk`` (see
+        :mod:`.risk`).
     target_model : ``current`` (the paper: aim at the target) or ``predicted`` (aim where it can first be
         had in range; the current position when it flies away too fast for that).
     horizon_m : plan at most this far toward the aim point; ``None`` plans all the way (the paper).
-    encoding : ``equal_step`` (the paper) or ``heading`` (turns at a fixed step of ``heading_step_m``).
+    encoding : ``equal_step`` (the paper), ``heading`` (turns at a fixed step of ``heading_step_m``) or
+        ``controls`` (turn commands, each held ``controls_step_s``, flown exactly; see :mod:`.controls`).
     heading_step_m : the step length of the heading encoding, metres.
-    fallback : ``none`` (fly whatever the optimizer returns, the paper) or ``evasive``: when the plan
+    controls_step_s : how long each command of the controls encoding is held, seconds (a multiple of
+        the time step).
+    fallback : ``none`` (fly whatever the optimizer returns, the paper), ``evasive``: when the plan
         would enter a threat disk (or leave the airspace) within the next ``fallback_horizon_s`` seconds
         under ``fallback_threat_model`` (default: the planning model), fly the least violating of it and a
-        set of evasive manoeuvres over that window instead (see :mod:`.fallback`).
+        set of evasive manoeuvres over that window instead; or ``escape``: fly the plan only if, from
+        where it leaves UAV0 after the control period, some escape manoeuvre stays clear for
+        ``fallback_horizon_s`` seconds, else the manoeuvre least likely to be hit (see :mod:`.fallback`).
     threat_margin_m : added to every threat radius when planning (never when checking for a hit).
     robust_horizon_s : the ``robust`` model grows the disks up to this plan time only (``None``: always).
     warm_start : hand the optimizer the previous plan, carried over to the new state, as a starting
         point (for optimizers that take one; see ``metaopt.Optimizer.minimize``).
+    risk_samples : the ``risk`` model's sampled futures per threat and replan (an integer in [1, 65536]).
+    risk_horizon_s : how long the ``risk`` model checks a plan, seconds of plan time (in [1, 600]).
+    risk_bound : the largest estimated hit probability a ``risk`` plan may have, in [0, 1).
     """
 
     threat_model: str = "robust"
@@ -144,6 +154,10 @@ class PlanningModel:
     threat_margin_m: float = 0.0
     robust_horizon_s: float | None = 10.0
     warm_start: bool = False
+    controls_step_s: float = 2.0
+    risk_samples: int = 48
+    risk_horizon_s: float = 15.0
+    risk_bound: float = 0.1
 
     def __post_init__(self) -> None:
         for name, allowed in (("threat_model", models.THREAT_MODELS), ("target_model", models.TARGET_MODELS),
@@ -165,6 +179,16 @@ class PlanningModel:
         if not (is_real(self.threat_margin_m) and 0 <= self.threat_margin_m < math.inf):
             raise ValueError(f"threat_margin_m={self.threat_margin_m!r}: must be a finite number >= 0")
         _flag("warm_start", self.warm_start)
+        _positive("controls_step_s", self.controls_step_s, " (seconds)")
+        n = self.risk_samples
+        if isinstance(n, bool) or not is_real(n) or int(n) != n or not 1 <= n <= MAX_RISK_SAMPLES:
+            raise ValueError(f"risk_samples={n!r}: must be an integer in [1, {MAX_RISK_SAMPLES}]")
+        object.__setattr__(self, "risk_samples", int(n))
+        if not (is_real(self.risk_horizon_s) and 1 <= self.risk_horizon_s <= 600):
+            raise ValueError(f"risk_horizon_s={self.risk_horizon_s!r}: must be a number of seconds in "
+                             "[1, 600]")
+        if not (is_real(self.risk_bound) and 0 <= self.risk_bound < 1):
+            raise ValueError(f"risk_bound={self.risk_bound!r}: must be a probability in [0, 1)")
 
 
 # The paper's planning model exactly (problem=paper_literal): threats held still, the target's current

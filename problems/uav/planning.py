@@ -22,10 +22,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import geometry, kernel_numpy
 from .kernel_numpy import CostParams
-from .models import THREAT_MODELS, EnemyTurnRule, outside_distance_m, turn_deviation_table
+from .models import THREAT_MODELS, EnemyTurnRule, deviation_tables
 from .options import KERNELS, PlanOptions
+from .risk import RiskSetting, ThreatSamples, check, compiled, pack, polyline_grid
 
-_MODE = {"static": kernel_numpy.STATIC, "predicted": kernel_numpy.MOVING, "robust": kernel_numpy.ROBUST}
+_MODE = {"static": kernel_numpy.STATIC, "predicted": kernel_numpy.MOVING, "robust": kernel_numpy.ROBUST,
+         "risk": kernel_numpy.RISK}
 
 
 @dataclass(frozen=True)
@@ -76,6 +78,9 @@ class PlanProblem:
     robust_horizon_s : the ``robust`` model stops growing the disks after this plan time (``None``: it
         never stops). The guarantee of the model covers the first ``robust_horizon_s`` seconds of the plan;
         beyond them the disks keep the size they had reached.
+    risk : ``(samples, setting)`` of :mod:`.risk` in the world frame, for ``threat_model="risk"``: the
+        threat term of the objective then uses the ``predicted`` distances, and the threat constraint
+        is the risk check of the path S, P_1, ..., E flown at ``speed_m_s`` (straight on past E).
     yaw_unit : ``"deg"`` (the paper) or ``"rad"`` for the turn term of the objective.
     start_heading_constraint : the first segment turns at most ``max_turn_deg`` from ``heading_deg``.
     normalized : divide lengths by |SE| and turns by ``max_turn_deg`` in the objective.
@@ -100,6 +105,7 @@ class PlanProblem:
         speed_m_s: float = 200.0,
         enemy_turns: EnemyTurnRule | None = None,
         robust_horizon_s: float | None = None,
+        risk: tuple[ThreatSamples, RiskSetting] | None = None,
         yaw_unit: str = PlanOptions.yaw_unit,
         start_heading_constraint: bool = PlanOptions.start_heading_constraint,
         normalized: bool = PlanOptions.normalized,
@@ -120,6 +126,8 @@ class PlanProblem:
                            distance_floor_m=distance_floor_m, kernel=kernel)
         if threat_model not in THREAT_MODELS:
             raise ValueError(f"threat_model={threat_model!r}: allowed values are {', '.join(THREAT_MODELS)}")
+        if threat_model == "risk" and risk is None:
+            raise ValueError("threat_model='risk' needs the threats' samples (risk=...)")
         w = np.asarray(opts.weights, dtype=float)
         self.half_width_m = _positive("half_width_m", half_width_m)
         self.start = _finite_point("start", start)
@@ -217,6 +225,11 @@ class PlanProblem:
         self.kernel = module.__name__.rsplit("_", 1)[-1]  # "numpy" or "numba": what actually runs
         self._kernel = module.evaluate
         self._prepared = module.prepare(self.cost_params)
+        self.risk = risk
+        self.risk_packed = (None if risk is None
+                            else pack(*risk, self.half_width_m, self.start, self.theta_rad))
+        self.risk_cells = 0 if risk is None else risk[1].cells
+        self._risk_compiled = compiled(self.kernel) if risk is not None else None
 
     # -- what an encoding provides -------------------------------------------------------------------
     def _setup(self) -> None:
@@ -236,23 +249,20 @@ class PlanProblem:
     def dim(self) -> int:
         return self.n_points
 
+    @property
+    def deviation(self) -> NDArray[np.float64]:
+        """The robust model's bound per threat at plan times 0, 1, ... s (zeros under other models)."""
+        return self.cost_params.deviation
+
+    @property
+    def threat_mode(self) -> int:
+        return self.cost_params.threat_mode
+
     def _deviation_table(self) -> NDArray[np.float64]:
         """The robust bound of each threat at plan times 0, 1, 2, ... s, covering every path in the box."""
-        duration = self.max_path_length_m() / self.speed_m_s
-        rows = []
-        for (x, y, _), v in zip(self.threats, self.threat_velocities_m_s, strict=True):
-            turn = turn_deviation_table(float(np.hypot(*v)), self.enemy_turns, duration)
-            times = np.arange(len(turn), dtype=float)
-            wall = 2.0 * outside_distance_m(np.array([x, y]) + v * times[:, None], self.half_width_m)
-            # The wall term is convex in time, so interpolating its samples linearly over-estimates it:
-            # the table stays an upper bound between samples.
-            dev = turn + wall
-            if self.robust_horizon_s is not None:
-                # frozen from the cap on; the sample before it is the last that may grow, so the cap
-                # never cuts the bound short of its own time
-                dev = np.minimum(dev, np.interp(self.robust_horizon_s, times, dev))
-            rows.append(dev)
-        return np.array(rows) if rows else np.zeros((0, 2))
+        return deviation_tables(self.threats, self.threat_velocities_m_s, self.enemy_turns,
+                                self.max_path_length_m() / self.speed_m_s, self.half_width_m,
+                                self.robust_horizon_s)
 
     def _batch(self, Y: ArrayLike) -> NDArray[np.float64]:
         y = np.ascontiguousarray(np.atleast_2d(np.asarray(Y, dtype=float)))
@@ -260,14 +270,41 @@ class PlanProblem:
             raise ValueError(f"expected candidates of shape (N, {self.dim}), got {np.shape(Y)}")
         return y
 
+    def _run(self, Y: ArrayLike) -> tuple[NDArray[np.float64], ...]:
+        """Objective, violation, literal cost and hit probability (NaN unless ``risk``) of a batch."""
+        y = self._batch(Y)
+        objective, violation, paper = self._kernel(y, self._prepared)
+        prob = np.full(len(y), np.nan)
+        if self.risk_packed is not None:
+            prob, extra = self._risk(y)
+            violation = violation + extra
+            paper = np.where(extra > 0.0, np.inf, paper)
+        return objective, violation, paper, prob
+
+    def _risk(self, y: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        assert self.risk_packed is not None
+        px, py = kernel_numpy.path_points(y, self.cost_params)
+        cells, step = self.risk_cells, float(self.risk_packed[-1][2])
+        n = len(y)
+        if self._risk_compiled is None:
+            ux, uy = polyline_grid(px, py, self.speed_m_s, cells, step)
+        else:
+            ux, uy = np.empty((n, cells + 1)), np.empty((n, cells + 1))
+            self._risk_compiled.polyline_grid(px, py, self.speed_m_s, step, cells, ux, uy)
+        return check(ux, uy, self.risk_packed, cells, self._risk_compiled)
+
     def evaluate(self, Y: ArrayLike) -> Evaluation:
         """Objective and violation of candidates ``Y`` of shape ``(N, dim)``."""
-        objective, violation, _ = self._kernel(self._batch(Y), self._prepared)
+        objective, violation, _, _ = self._run(Y)
         return Evaluation(objective, violation)
 
     def paper_cost(self, Y: ArrayLike) -> NDArray[np.float64]:
         """The literal cost of eqs. 8-11 (degrees and metres), ``inf`` where any constraint breaks."""
-        return self._kernel(self._batch(Y), self._prepared)[2]
+        return self._run(Y)[2]
+
+    def hit_probability(self, Y: ArrayLike) -> NDArray[np.float64]:
+        """The risk model's estimated hit probability of each candidate (NaN under other models)."""
+        return self._run(Y)[3]
 
     def waypoints(self, Y: ArrayLike) -> NDArray[np.float64]:
         """World coordinates of S, P_1..P_m, E for each candidate: shape ``(N, m + 2, 2)``."""

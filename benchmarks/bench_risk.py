@@ -1,0 +1,146 @@
+"""Speed of the risk model (issue 17): the compiled risk kernel against its numpy twin, and the replan time
+of IWPA at Table 1, side by side in one run.
+
+    python benchmarks/bench_risk.py [--repeats 5] [--seeds 100-104] [--no-missions]
+
+1. Kernel throughput: evaluations per second of one plan under the risk model at problem=paper's
+   sample count, numba against numpy in alternating repeats (so that both see the same machine load),
+   for the controls and equal-step encodings, at t = 0 of the paper's mission and in a crowded state
+   (UAV0 amid the threats after their first turn, where most candidates pass near a sample).
+2. Replan time: IWPA at Table 1 flying problem=paper's missions on tuning seeds, in process, one
+   thread: the whole replan (instance, samples, optimizer, checks, fallback) and the optimizer's part,
+   median and maximum over every replan; and the same missions under the planning model problem=paper
+   had before the risk model (robust disks, equal steps, evasive fallback), as the scale of this
+   machine at the moment of the run.
+
+Every figure is this machine's, measured in this run; the ratios are what carries to another machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from tune_planning import BASELINE, parse_seeds  # noqa: E402
+
+
+def preset(name: str) -> dict:
+    """The mission options of ``conf/problem/NAME.yaml`` (what ``problem=NAME`` flies)."""
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "problem" / f"{name}.yaml"))
+    assert isinstance(cfg, dict)
+    return {k: v for k, v in cfg.items() if k not in ("defaults", "name")}
+
+
+def plan_problem(encoding: str, kernel: str, crowded: bool):
+    """A plan of the paper's mission under problem=paper's risk settings, at t = 0 or in a crowded state
+    (UAV0 at (-3000, -3000), t = 13 s, heading 45 degrees: the threats' samples have turned once)."""
+    from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+
+    options = {**preset("paper"), "threat_model": "risk", "encoding": encoding, "kernel": kernel,
+               "fallback": "none"}
+    m = UavOnlinePathProblem(Scenario.paper(), **options)
+    pos, vel = m.initial_state()
+    t = 0.0
+    if crowded:
+        pos = pos.copy()
+        pos[0] = (-3000.0, -3000.0)
+        t = 13.0
+    samples = m.sample_threats(pos, vel, t, np.random.default_rng(1))
+    return m.instance(pos, vel, 45.0, t, samples=samples)
+
+
+def throughput(encoding: str, crowded: bool, batch: int, repeats: int) -> tuple[float, float, float]:
+    """Median evaluations per second of numpy and numba, and the median of the paired ratios."""
+    problems = {k: plan_problem(encoding, k, crowded) for k in ("numpy", "numba")}
+    p = problems["numpy"]
+    rng = np.random.default_rng(0)
+    if encoding == "equal_step":  # near the straight line, where plans are (the box is far wider)
+        Y = np.clip(rng.normal(0.0, 300.0, (batch, p.dim)), p.lower, p.upper)
+    else:
+        Y = p.lower + rng.random((batch, p.dim)) * (p.upper - p.lower)
+    rates: dict[str, list[float]] = {"numpy": [], "numba": []}
+    for prob in problems.values():
+        prob.evaluate(Y[:10])
+    for _ in range(repeats):
+        for kernel, prob in problems.items():
+            calls = 1 if kernel == "numpy" else max(3, 100_000 // batch)
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                prob.evaluate(Y)
+            rates[kernel].append(batch * calls / (time.perf_counter() - t0))
+    ratios = [b / a for a, b in zip(rates["numpy"], rates["numba"], strict=True)]
+    return statistics.median(rates["numpy"]), statistics.median(rates["numba"]), statistics.median(ratios)
+
+
+def missions(options: dict, seeds: list[int]) -> dict:
+    from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+
+    import metaopt
+
+    replan, optimizer, evals, outcomes = [], [], [], []
+    for s in seeds:
+        m = UavOnlinePathProblem(Scenario.paper(), **options)
+        r = m.run(metaopt.make("iwpa"), None, seed=s, scenario_seed=s)
+        replan += [p.replan_s for p in r.plans]
+        optimizer += [p.wall_s for p in r.plans]
+        evals += [p.evaluations for p in r.plans]
+        outcomes.append(f"{s}: {r.outcome} {r.terminal_time_s:.0f} s")
+    return {"replans": len(replan), "replan_median": statistics.median(replan), "replan_max": max(replan),
+            "optimizer_median": statistics.median(optimizer), "optimizer_max": max(optimizer),
+            "evals_median": statistics.median(evals), "outcomes": outcomes,
+            "per_eval_us": 1e6 * sum(optimizer) / sum(evals)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--seeds", default="100-104")
+    ap.add_argument("--no-missions", action="store_true")
+    args = ap.parse_args()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python "
+          f"{platform.python_version()}, numpy {np.__version__}; load average at start {load:.1f}; "
+          f"`python benchmarks/bench_risk.py --repeats {args.repeats} --seeds {args.seeds}`\n")
+    samples = preset("paper")["risk_samples"]
+    print(f"### Risk kernel against its numpy twin ({samples} samples per threat, problem=paper's horizon)\n")
+    print("| encoding | state | batch | numpy (evals/s) | numba (evals/s) | numba / numpy |")
+    print("|---|---|---:|---:|---:|---:|")
+    for encoding in ("controls", "equal_step"):
+        for crowded in (False, True):
+            for batch in (100, 10_000):
+                a, b, ratio = throughput(encoding, crowded, batch, args.repeats)
+                state = "crowded" if crowded else "t = 0"
+                print(f"| {encoding} | {state} | {batch:,} | {a:,.0f} | {b:,.0f} | {ratio:.0f}x |",
+                      flush=True)
+    if args.no_missions:
+        return
+    seeds = parse_seeds(args.seeds)
+    print(f"\n### Replan time of IWPA at Table 1 (tuning seeds {args.seeds}, in process, one thread)\n")
+    print("| planning model | replans | whole replan: median (s) | max (s) | optimizer: median (s) | "
+          "max (s) | evaluations per replan (median) | optimizer time per evaluation (us) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    runs = {"problem=paper": preset("paper"), "before the risk model": {**preset("paper"), **BASELINE}}
+    for name, options in runs.items():
+        r = missions(options, seeds)
+        print(f"| {name} | {r['replans']} | {r['replan_median']:.3f} | {r['replan_max']:.3f} | "
+              f"{r['optimizer_median']:.3f} | {r['optimizer_max']:.3f} | {r['evals_median']:,.0f} | "
+              f"{r['per_eval_us']:.2f} |", flush=True)
+        print(f"<!-- {name}: {'; '.join(r['outcomes'])} -->")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\nLoad average at the end: {load:.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,207 @@
+"""Tune the planning model on the tuning seeds (issue 17, item 7): missions of IWPA at Table 1 and of DE at
+the study's equal evaluations (20 000 per replan) under candidate planning models.
+
+    python benchmarks/tune_planning.py [--cells NAME,...] [--optimizers iwpa,de] [--seeds 100-149]
+                                       [--jobs 2] [--out sweeps/tune_planning/results.jsonl] [--table]
+                                       [--write-docs]
+
+Every mission is one line of the results file (JSON), keyed by cell, optimizer and scenario seed: an
+interrupted run picks up where it stopped, and ``--table`` prints the table from what is there without
+running anything. The optimizer's seed is the scenario seed, as in the study's experiments. Only
+tuning seeds belong here (100-149); the report seeds (1000 and up) are refused.
+
+The table: success rate and its 95 % Wilson interval, median time to success (s), whole-replan wall time
+(median and maximum, s, on this machine), the share of replans that flew a fallback manoeuvre, the share
+of checked plans that passed the escape check, and the seconds flown outside the airspace (all
+missions). ``--write-docs`` rewrites the generated block ``tune_planning`` of docs/algorithms.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from datetime import date
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "algorithms.md"
+BEGIN, END = "<!-- BEGIN GENERATED: tune_planning -->", "<!-- END GENERATED: tune_planning -->"
+
+# The planning model of problem=paper before issue 17 (robust disks grown for 10 s, predicted target,
+# 8 km horizon, equal steps, evasive fallback over 5 s): the baseline.
+BASELINE = {"threat_model": "robust", "robust_horizon_s": 10.0, "target_model": "predicted",
+            "horizon_m": 8000.0, "encoding": "equal_step", "fallback": "evasive", "fallback_horizon_s": 5.0}
+# The risk model's starting point (the issue's prototype: 48 samples, 15 s, bound 0.1).
+RISK = {**BASELINE, "threat_model": "risk", "encoding": "controls", "controls_step_s": 2.0,
+        "fallback": "escape", "fallback_horizon_s": 8.0, "risk_samples": 48, "risk_horizon_s": 15.0,
+        "risk_bound": 0.1}
+CELLS: dict[str, dict[str, Any]] = {
+    "baseline": BASELINE,
+    "risk": RISK,
+    "risk_equal_step": {**RISK, "encoding": "equal_step"},
+    "risk_heading": {**RISK, "encoding": "heading"},
+    "risk_evasive": {**RISK, "fallback": "evasive", "fallback_horizon_s": 5.0},
+    "risk_bound_0.05": {**RISK, "risk_bound": 0.05},
+    "risk_bound_0.2": {**RISK, "risk_bound": 0.2},
+    "risk_horizon_10": {**RISK, "risk_horizon_s": 10.0},
+    "risk_horizon_20": {**RISK, "risk_horizon_s": 20.0},
+    "risk_horizon_25": {**RISK, "risk_horizon_s": 25.0, "controls_step_s": 3.0},
+    "risk_samples_24": {**RISK, "risk_samples": 24},
+    "risk_samples_96": {**RISK, "risk_samples": 96},
+    "risk_escape_6": {**RISK, "fallback_horizon_s": 6.0},
+    "risk_escape_12": {**RISK, "fallback_horizon_s": 12.0},
+    "risk_hold_1": {**RISK, "controls_step_s": 1.0},
+    "risk_hold_3": {**RISK, "controls_step_s": 3.0},
+}
+OPTIMIZERS = {"iwpa": None, "de": 20_000}  # evaluations per replan (None: the optimizer's own end)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``100-149`` or ``100,101,105``; refuses report seeds (>= 1000)."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        seeds.extend(range(int(lo), int(hi or lo) + 1))
+    if any(s >= 1000 for s in seeds):
+        raise SystemExit("tune_planning: seeds >= 1000 are the report seeds; tune on 100-149")
+    return seeds
+
+
+def run_one(cell: str, optimizer: str, scenario_seed: int) -> dict[str, Any]:
+    """One mission of ``cell`` with ``optimizer``; the figures of the table."""
+    from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+
+    import metaopt
+
+    mission = UavOnlinePathProblem(Scenario.paper(), **CELLS[cell])
+    evals = OPTIMIZERS[optimizer]
+    budget = metaopt.Budget(max_evaluations=evals) if evals else None
+    t0 = time.perf_counter()
+    r = mission.run(metaopt.make(optimizer), budget, seed=scenario_seed, scenario_seed=scenario_seed)
+    replan = [p.replan_s for p in r.plans]
+    return {
+        "cell": cell, "optimizer": optimizer, "scenario_seed": scenario_seed, "outcome": r.outcome,
+        "terminal_time_s": r.terminal_time_s, "replans": r.replans, "fallbacks": r.fallbacks,
+        "escape_checks": r.escape_checks, "escape_passes": r.escape_passes,
+        "seconds_outside_airspace": r.seconds_outside_airspace, "turn_violations": r.turn_violations,
+        "replan_median_s": statistics.median(replan) if replan else 0.0,
+        "replan_max_s": max(replan) if replan else 0.0,
+        "evaluations_median": statistics.median(p.evaluations for p in r.plans) if r.plans else 0,
+        "hit_probability_last": r.plans[-1].hit_probability if r.plans else math.nan,
+        "mission_wall_s": time.perf_counter() - t0,
+    }
+
+
+def load(path: Path) -> dict[tuple[str, str, int], dict[str, Any]]:
+    out: dict[tuple[str, str, int], dict[str, Any]] = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                row = json.loads(line)
+                out[(row["cell"], row["optimizer"], int(row["scenario_seed"]))] = row
+    return out
+
+
+def table(rows: dict[tuple[str, str, int], dict[str, Any]], cells: list[str], optimizers: list[str],
+          seeds: list[int]) -> str:
+    from metaopt.stats import wilson_interval
+
+    lines = ["| cell | optimizer | missions | success | 95 % Wilson | median time to success (s) | "
+             "replan median (s) | replan max (s) | fallback share | escape pass share | s outside |",
+             "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for cell in cells:
+        for opt in optimizers:
+            got = [rows[(cell, opt, s)] for s in seeds if (cell, opt, s) in rows]
+            if not got:
+                continue
+            ok = [r for r in got if r["outcome"] == "success"]
+            lo, hi = wilson_interval(len(ok), len(got))
+            med_t = statistics.median(r["terminal_time_s"] for r in ok) if ok else math.nan
+            replans = sum(r["replans"] for r in got)
+            checks = sum(r["escape_checks"] for r in got)
+            rate = 100 * len(ok) / len(got)
+            lines.append(
+                f"| {cell} | {opt} | {len(got)} | {rate:.0f} % | {100 * lo:.0f}-{100 * hi:.0f} % "
+                f"| {med_t:.0f} | {statistics.median(r['replan_median_s'] for r in got):.3f} "
+                f"| {max(r['replan_max_s'] for r in got):.3f} "
+                f"| {sum(r['fallbacks'] for r in got) / replans:.3f} "
+                f"| {(sum(r['escape_passes'] for r in got) / checks) if checks else math.nan:.3f} "
+                f"| {sum(r['seconds_outside_airspace'] for r in got):g} |")
+    return "\n".join(lines)
+
+
+def failures(rows: dict[tuple[str, str, int], dict[str, Any]], cells: list[str], optimizers: list[str],
+             seeds: list[int]) -> str:
+    out = []
+    for cell in cells:
+        for opt in optimizers:
+            got = {s: rows[(cell, opt, s)] for s in seeds if (cell, opt, s) in rows}
+            bad = [f"{s} ({r['outcome']} at {r['terminal_time_s']:.0f} s)" for s, r in got.items()
+                   if r["outcome"] != "success"]
+            if bad:
+                out.append(f"- {cell}, {opt}: " + ", ".join(bad))
+    return "\n".join(out)
+
+
+def write_docs(text: str) -> None:
+    doc = DOC.read_text()
+    if BEGIN not in doc or END not in doc:
+        raise SystemExit(f"tune_planning: {DOC} has no generated block {BEGIN} ... {END}")
+    head, rest = doc.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    DOC.write_text(head + BEGIN + "\n" + text + "\n" + END + tail)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cells", default=",".join(CELLS))
+    ap.add_argument("--optimizers", default="iwpa,de")
+    ap.add_argument("--seeds", default="100-149")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "tune_planning" / "results.jsonl")
+    ap.add_argument("--table", action="store_true", help="print the table from the results file only")
+    ap.add_argument("--write-docs", action="store_true")
+    args = ap.parse_args(argv)
+    cells = args.cells.split(",")
+    optimizers = args.optimizers.split(",")
+    unknown = [c for c in cells if c not in CELLS] + [o for o in optimizers if o not in OPTIMIZERS]
+    if unknown:
+        raise SystemExit(f"tune_planning: unknown {', '.join(unknown)}; cells: {', '.join(CELLS)}; "
+                         f"optimizers: {', '.join(OPTIMIZERS)}")
+    seeds = parse_seeds(args.seeds)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    rows = load(args.out)
+    todo = [(c, o, s) for c in cells for o in optimizers for s in seeds if (c, o, s) not in rows]
+    t0 = time.perf_counter()
+    if todo and not args.table:
+        print(f"{len(todo)} missions to fly ({len(rows)} done) with {args.jobs} job(s)", file=sys.stderr)
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool, args.out.open("a") as fh:
+            for row in pool.map(run_one, *zip(*todo, strict=True)):
+                fh.write(json.dumps(row) + "\n")
+                fh.flush()
+                rows[(row["cell"], row["optimizer"], row["scenario_seed"])] = row
+                print(f"{row['cell']} {row['optimizer']} {row['scenario_seed']}: {row['outcome']} at "
+                      f"{row['terminal_time_s']:.0f} s", file=sys.stderr)
+    text = table(rows, cells, optimizers, seeds)
+    print(text)
+    print(failures(rows, cells, optimizers, seeds))
+    if args.write_docs:
+        cmd = ("python benchmarks/tune_planning.py --cells " + ",".join(cells) + f" --optimizers "
+               f"{','.join(optimizers)} --seeds {args.seeds}")
+        machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+        write_docs(f"Scenario seeds {args.seeds} (tuning seeds), `{cmd}`, {date.today().isoformat()}, "
+                   f"{machine}; wall times are this shared machine's.\n\n{text}\n\nMissions lost:\n\n"
+                   f"{failures(rows, cells, optimizers, seeds) or '- none'}")
+    print(f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
