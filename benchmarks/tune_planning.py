@@ -39,27 +39,29 @@ BEGIN, END = "<!-- BEGIN GENERATED: tune_planning -->", "<!-- END GENERATED: tun
 # 8 km horizon, equal steps, evasive fallback over 5 s): the baseline.
 BASELINE = {"threat_model": "robust", "robust_horizon_s": 10.0, "target_model": "predicted",
             "horizon_m": 8000.0, "encoding": "equal_step", "fallback": "evasive", "fallback_horizon_s": 5.0}
-# The risk model's starting point (the issue's prototype: 48 samples, 15 s, bound 0.1).
+# The risk model as the issue's prototype had it (48 samples, 15 s, bound 0.1), in the controls encoding
+# (2 s commands, 18 s of them) with the escape fallback over 8 s.
 RISK = {**BASELINE, "threat_model": "risk", "encoding": "controls", "controls_step_s": 2.0,
         "fallback": "escape", "fallback_horizon_s": 8.0, "risk_samples": 48, "risk_horizon_s": 15.0,
         "risk_bound": 0.1}
+# The same over a 25 s horizon (3 s commands, 27 s of them): the candidate default, and its neighbours.
+RISK25 = {**RISK, "risk_horizon_s": 25.0, "controls_step_s": 3.0}
 CELLS: dict[str, dict[str, Any]] = {
     "baseline": BASELINE,
-    "risk": RISK,
-    "risk_equal_step": {**RISK, "encoding": "equal_step"},
-    "risk_heading": {**RISK, "encoding": "heading"},
-    "risk_evasive": {**RISK, "fallback": "evasive", "fallback_horizon_s": 5.0},
-    "risk_bound_0.05": {**RISK, "risk_bound": 0.05},
-    "risk_bound_0.2": {**RISK, "risk_bound": 0.2},
-    "risk_horizon_10": {**RISK, "risk_horizon_s": 10.0},
-    "risk_horizon_20": {**RISK, "risk_horizon_s": 20.0},
-    "risk_horizon_25": {**RISK, "risk_horizon_s": 25.0, "controls_step_s": 3.0},
-    "risk_samples_24": {**RISK, "risk_samples": 24},
-    "risk_samples_96": {**RISK, "risk_samples": 96},
-    "risk_escape_6": {**RISK, "fallback_horizon_s": 6.0},
-    "risk_escape_12": {**RISK, "fallback_horizon_s": 12.0},
-    "risk_hold_1": {**RISK, "controls_step_s": 1.0},
-    "risk_hold_3": {**RISK, "controls_step_s": 3.0},
+    "risk_h15": RISK,
+    "risk_h25": RISK25,
+    "h25_equal_step": {**RISK25, "encoding": "equal_step"},
+    "h25_heading": {**RISK25, "encoding": "heading"},
+    "h25_bound_0.05": {**RISK25, "risk_bound": 0.05},
+    "h25_bound_0.2": {**RISK25, "risk_bound": 0.2},
+    "h25_samples_24": {**RISK25, "risk_samples": 24},
+    "h25_samples_96": {**RISK25, "risk_samples": 96},
+    "h25_escape_12": {**RISK25, "fallback_horizon_s": 12.0},
+    "h25_evasive": {**RISK25, "fallback": "evasive", "fallback_horizon_s": 5.0},
+    "h25_weight_20": {**RISK25, "risk_weight_s": 20.0},
+    "risk_h20": {**RISK, "risk_horizon_s": 20.0, "controls_step_s": 3.0},
+    "risk_h30": {**RISK, "risk_horizon_s": 30.0, "controls_step_s": 3.0, "n_points": 10},
+    "h15_margin_250": {**RISK, "threat_margin_m": 250.0},
 }
 OPTIMIZERS = {"iwpa": None, "de": 20_000}  # evaluations per replan (None: the optimizer's own end)
 
@@ -96,6 +98,9 @@ def run_one(cell: str, optimizer: str, scenario_seed: int) -> dict[str, Any]:
         "replan_max_s": max(replan) if replan else 0.0,
         "evaluations_median": statistics.median(p.evaluations for p in r.plans) if r.plans else 0,
         "hit_probability_last": r.plans[-1].hit_probability if r.plans else math.nan,
+        # calibration: the plans' mean estimate against how often the true enemies would have hit them
+        "hit_probability_mean": statistics.fmean(p.hit_probability for p in r.plans) if r.plans else math.nan,
+        "realised_hit_mean": statistics.fmean(p.realised_hit for p in r.plans) if r.plans else math.nan,
         "mission_wall_s": time.perf_counter() - t0,
     }
 

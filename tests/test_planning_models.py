@@ -445,6 +445,7 @@ def test_fly_path_replays_a_heading_sequence_exactly():
     ({"risk_horizon_s": 0.5}, "risk_horizon_s=0.5: must be a number of seconds in [1, 600]"),
     ({"risk_horizon_s": math.inf}, "risk_horizon_s=inf"),
     ({"controls_step_s": 0.0}, "controls_step_s=0.0"),
+    ({"risk_weight_s": -1.0}, "risk_weight_s=-1.0: must be a finite number of seconds >= 0"),
 ])
 def test_planning_model_rejects_bad_values_in_one_line(kw, match):
     with pytest.raises(ValueError, match=re.escape(match)) as e:

@@ -101,18 +101,18 @@ def test_the_same_generator_draws_the_same_samples():
 
 
 def _brute_probability(ux, uy, s, cells, radius):
-    """Fraction of joint samples hit, from the closest approach of Tracks (the simulator's function)."""
-    hits = 0
-    for k in range(s.n_samples):
-        hit = False
-        for j in range(len(radius)):
+    """Fraction of the S^J joint samples (every combination of one sample per threat) in which some
+    threat hits, from the closest approach of Tracks (the simulator's function), counted one by one."""
+    hit = np.zeros((len(radius), s.n_samples), dtype=bool)
+    for j in range(len(radius)):
+        for k in range(s.n_samples):
             for c in range(cells):
                 uav = Track(np.array([0.0, 1.0]), np.array([[ux[c], uy[c]], [ux[c + 1], uy[c + 1]]]))
                 thr = Track(np.array([0.0, 1.0]), np.array([[s.x_m[j, c, k], s.y_m[j, c, k]],
                                                             [s.x_m[j, c + 1, k], s.y_m[j, c + 1, k]]]))
-                hit = hit or closest_approach(uav, thr, radius[j])[1] is not None
-        hits += hit
-    return hits / s.n_samples
+                hit[j, k] = hit[j, k] or closest_approach(uav, thr, radius[j])[1] is not None
+    combos = np.stack(np.meshgrid(*hit, indexing="ij"), axis=0).any(axis=0)
+    return combos.mean()
 
 
 def _paths(n, seed=0):
@@ -126,14 +126,32 @@ def _paths(n, seed=0):
 
 
 def test_hit_probability_is_the_fraction_of_joint_samples_hit():
-    s = samples(n=12)
+    # two threats side by side coming at the paths, so that a path can meet samples of both
+    pos = np.array([[1000.0, 1300.0], [1000.0, -1300.0]])
+    vel = np.array([[-150.0, 0.0], [-150.0, 0.0]])
+    s = samples(n=12, pos=pos, vel=vel, radii=[1000.0, 1000.0], rule=EnemyTurnRule(time_to_turn_s=1.0))
     packed = risk.pack(s, setting(target=(9000.0, -9900.0), target_vel=(0.0, 0.0)), HW)
-    ux, uy = _paths(25, seed=1)
+    rng = np.random.default_rng(1)
+    start = rng.uniform(-3000, -1500, (25, 1))
+    ux = start + 200.0 * np.arange(16)[None]
+    uy = np.tile(rng.uniform(-2500, 2500, (25, 1)), (1, 16))
     p, v = risk.evaluate_numpy(ux, uy, packed, 15)
-    expect = [_brute_probability(ux[i], uy[i], s, 15, THREATS[:, 2]) for i in range(25)]
+    expect = [_brute_probability(ux[i], uy[i], s, 15, [1000.0, 1000.0]) for i in range(25)]
     assert p == pytest.approx(expect, abs=1e-12)
-    assert 0 < np.mean(p) < 1  # the paths meet some samples, not all
+    assert 0 < np.mean(p) < 1 and len(set(np.round(p, 9))) > 5  # the paths meet some samples, not all
     assert np.array_equal(v == 0.0, p <= 0.1)
+
+
+def test_the_order_of_a_threats_samples_changes_no_estimate():
+    s = samples(n=40)
+    ux, uy = _paths(400, seed=4)
+    base = risk.evaluate_numpy(ux, uy, risk.pack(s, setting(), HW), 15)
+    perm = np.random.default_rng(0).permutation(40)
+    x, y = s.x_m.copy(), s.y_m.copy()
+    x[1], y[1] = x[1][:, perm], y[1][:, perm]
+    shuffled = risk.ThreatSamples(x, y, *list(vars(s).values())[2:])
+    again = risk.evaluate_numpy(ux, uy, risk.pack(shuffled, setting(), HW), 15)
+    assert np.array_equal(base[0], again[0]) and np.array_equal(base[1], again[1])
 
 
 def test_violation_grows_as_the_path_goes_deeper():
@@ -333,3 +351,21 @@ def test_heading_and_controls_risk_problems_refuse_a_missing_sample_set():
         HeadingProblem((0, 0), (5000, 0), 0.0, THREATS, 9, threat_velocities_m_s=VEL, threat_model="risk")
     with pytest.raises(ValueError, match="needs the threats' samples"):
         ControlsProblem((0, 0), 0.0, (5000, 0), (0, 0), THREATS, threat_velocities_m_s=VEL, threat_model="risk")
+
+
+def test_the_risk_weight_adds_seconds_per_unit_of_hit_probability():
+    problems = []
+    for weight in (0.0, 30.0):
+        m = UavOnlinePathProblem(Scenario.paper(), threat_model="risk", encoding="controls", kernel="numpy",
+                                 fallback="none", risk_weight_s=weight)
+        pos, vel = m.initial_state()
+        pos[0] += 3000.0
+        problems.append(m.instance(pos, vel, 45.0, 3.0,
+                                   samples=m.sample_threats(pos, vel, 3.0, np.random.default_rng(9))))
+    a, b = problems
+    Y = a.lower + np.random.default_rng(5).random((200, a.dim)) * (a.upper - a.lower)
+    p = a.hit_probability(Y)
+    assert 0 < np.mean(p > 0) < 1
+    np.testing.assert_allclose(b.evaluate(Y).objective, a.evaluate(Y).objective + 30.0 * p, rtol=1e-12)
+    assert np.array_equal(b.evaluate(Y).violation, a.evaluate(Y).violation)
+

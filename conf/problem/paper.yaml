@@ -30,3 +30,4 @@ controls_step_s: 2.0            # seconds each turn command of the controls enco
 risk_samples: 48                # risk model: sampled futures per threat and replan
 risk_horizon_s: 15.0            # risk model: seconds of plan time checked
 risk_bound: 0.1                 # risk model: largest estimated hit probability of a plan
+risk_weight_s: 0.0              # controls under risk: seconds of objective per unit of hit probability

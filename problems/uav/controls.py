@@ -62,6 +62,7 @@ class ControlsProblem:
     threat_velocities_m_s, threat_model, enemy_turns, robust_horizon_s : as
         :class:`.planning.PlanProblem` (``threat_model`` may also be ``risk``, with ``risk``).
     risk : ``(samples, setting)`` of :mod:`.risk` (world frame), for ``threat_model="risk"``.
+    risk_weight_s : seconds added to the objective per unit of estimated hit probability (``risk``).
     speed_m_s, step_s : UAV0's speed and the time step (one leg).
     half_width_m, max_turn_deg, kernel : the airspace, the turn limit per step, the kernel.
     **plan_options : the other :class:`.options.PlanOptions` fields, checked and otherwise unused (they
@@ -76,7 +77,8 @@ class ControlsProblem:
         hold_steps: int = 2, range_m: float = 5000.0, threat_velocities_m_s: ArrayLike | None = None,
         threat_model: str = "static", speed_m_s: float = 200.0, step_s: float = 1.0,
         enemy_turns: EnemyTurnRule | None = None, robust_horizon_s: float | None = None,
-        risk: tuple[ThreatSamples, RiskSetting] | None = None, half_width_m: float = 10_000.0,
+        risk: tuple[ThreatSamples, RiskSetting] | None = None, risk_weight_s: float = 0.0,
+        half_width_m: float = 10_000.0,
         max_turn_deg: float = PlanOptions.max_turn_deg, kernel: str = PlanOptions.kernel,
         **plan_options: Any,
     ) -> None:
@@ -139,6 +141,7 @@ class ControlsProblem:
         ])
         self.tail_cap_s = cap
         self.risk = risk
+        self.risk_weight_s = float(risk_weight_s)
         self.risk_cells = risk[1].cells if risk is not None else 0
         self.risk_packed = pack(*risk, self.half_width_m) if risk is not None else None
         self.grid = max(self.legs, self.risk_cells) + 1
@@ -174,6 +177,8 @@ class ControlsProblem:
         if self.risk_packed is not None:
             prob, extra = check(ux, uy, self.risk_packed, self.risk_cells, self._compiled)
             violation = violation + extra
+            if self.risk_weight_s:
+                objective = objective + self.risk_weight_s * prob
         return objective, violation, prob
 
     def evaluate(self, Y: ArrayLike) -> Evaluation:

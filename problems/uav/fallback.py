@@ -166,8 +166,8 @@ def escape(problem: Any, plan_m: NDArray[np.float64], position_m: NDArray[np.flo
     direction = there - before
     heading = math.degrees(math.atan2(direction[1], direction[0])) if np.any(direction) else heading_deg
     head = np.vstack([plan_m[cum < arc], there])
-    escapes = [plan_m] + [np.vstack([head, m[1:]]) for m in
-                          evasive_manoeuvres(there, heading, speed_m_s, max_turn_deg, horizon_s).values()]
+    turns = evasive_manoeuvres(there, heading, speed_m_s, max_turn_deg, horizon_s)
+    escapes = [plan_m] + [np.vstack([head, m[1:]]) for m in turns.values()]
     if np.any(path_violation(problem, escapes, window, step_s) == 0.0):
         return "plan", plan_m, True
     candidates = {"plan": plan_m, **evasive_manoeuvres(position_m, heading_deg, speed_m_s, max_turn_deg,

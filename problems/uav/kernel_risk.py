@@ -22,7 +22,7 @@ from numba import njit
 
 from .kernel_numba import _DEG_TO_RAD, _FASTMATH, _TINY, _deviation, _sincos
 from .kernel_numpy import ROBUST
-from .risk import PRUNE_TOLERANCE_M
+from .risk import GROUP, PRUNE_TOLERANCE_M
 
 # Slots of the controls kernel's packed parameters (see controls.ControlsProblem).
 (_X0, _Y0, _PSI0, _LEG, _STEP_S, _HOLD, _HALF, _CIRCLE_R, _CIRCLE_OFF, _TX, _TY, _TVX, _TVY, _RANGE,
@@ -30,17 +30,20 @@ from .risk import PRUNE_TOLERANCE_M
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
-def risk_pass(ux, uy, qx, qy, cx, cy, spread, radius, far2, target, prm, cells, count_out,
-              depth_out):  # pragma: no cover - compiled
-    """Joint samples hit and the envelope depth (summed over threats) of UAV0's positions ``ux``, ``uy``
-    ``(N, >= cells + 1)`` at the grid instants, against the samples ``qx``, ``qy`` ``(J, >= cells + 1,
-    S)`` (see :mod:`.risk`; :func:`.risk.check` turns them into the probability and the violation, in
-    numpy, so that both kernels divide alike)."""
+def risk_pass(ux, uy, qx, qy, cx, cy, spread, radius, far2, gcx, gcy, gspread, target, prm, cells,
+              counts_out, depth_out):  # pragma: no cover - compiled
+    """Samples hit per threat ``(N, J)`` and the envelope depth summed over threats ``(N,)`` of UAV0's
+    positions ``ux``, ``uy`` ``(N, >= cells + 1)`` at the grid instants, against the samples ``qx``,
+    ``qy`` ``(J, >= cells + 1, S)`` (see :mod:`.risk`; :func:`.risk.combine` turns them into the
+    probability and the violation, in numpy, so that both kernels round alike)."""
     n = ux.shape[0]
     n_threats = qx.shape[0]
     n_samples = qx.shape[2]
+    n_groups = gcx.shape[2]
     reach2 = prm[0] * prm[0]
+    tol = PRUNE_TOLERANCE_M
     hit = np.zeros(n_samples, dtype=np.uint8)
+    done = np.zeros(n_groups, dtype=np.uint8)  # every sample of the group already hit
     d2g = np.empty(cells + 1)
     for i in range(n):
         window = cells
@@ -50,12 +53,13 @@ def risk_pass(ux, uy, qx, qy, cx, cy, spread, radius, far2, target, prm, cells, 
             if ex * ex + ey * ey <= reach2:
                 window = g
                 break
-        hit[:] = 0
-        every = False
         depth = 0.0
         for j in range(n_threats):
             r = radius[j]
             r2 = r * r
+            hit[:] = 0
+            done[:] = 0
+            every = False
             for g in range(window + 1):
                 ex = ux[i, g] - cx[j, g]
                 ey = uy[i, g] - cy[j, g]
@@ -66,38 +70,56 @@ def risk_pass(ux, uy, qx, qy, cx, cy, spread, radius, far2, target, prm, cells, 
                 # motion within the cell), without the closest approach's division.
                 if d2g[k] > far2[j, k] and d2g[k + 1] > far2[j, k]:
                     continue
-                ax = ux[i, k] - cx[j, k]
-                ay = uy[i, k] - cy[j, k]
-                wx = ux[i, k + 1] - cx[j, k + 1] - ax
-                wy = uy[i, k + 1] - cy[j, k + 1] - ay
+                u0x, u0y, u1x, u1y = ux[i, k], uy[i, k], ux[i, k + 1], uy[i, k + 1]
+                ax = u0x - cx[j, k]
+                ay = u0y - cy[j, k]
+                wx = u1x - cx[j, k + 1] - ax
+                wy = u1y - cy[j, k + 1] - ay
                 t = min(max(-(ax * wx + ay * wy) / max(wx * wx + wy * wy, _TINY), 0.0), 1.0)
                 ex = ax + t * wx
                 ey = ay + t * wy
                 dc = math.sqrt(ex * ex + ey * ey)
                 rho = spread[j, k]
                 e = r + rho - dc
-                if e < -PRUNE_TOLERANCE_M:
+                if e < -tol:
                     continue  # no sample within r of UAV0 in this cell
                 deepest = max(deepest, e)
                 if every:
                     continue
-                if dc + rho < r - PRUNE_TOLERANCE_M:
+                if dc + rho < r - tol:
                     every = True  # every sample within r
                     continue
-                u0x, u0y, u1x, u1y = ux[i, k], uy[i, k], ux[i, k + 1], uy[i, k + 1]
-                for s in range(n_samples):
-                    bx = u0x - qx[j, k, s]
-                    by = u0y - qy[j, k, s]
-                    vx = u1x - qx[j, k + 1, s] - bx
-                    vy = u1y - qy[j, k + 1, s] - by
-                    hit[s] |= _within(bx, by, vx, vy, r2)
+                for grp in range(n_groups):
+                    if done[grp]:
+                        continue
+                    rg = gspread[j, k, grp]
+                    bx = u0x - gcx[j, k, grp]
+                    by = u0y - gcy[j, k, grp]
+                    vx = u1x - gcx[j, k + 1, grp] - bx
+                    vy = u1y - gcy[j, k + 1, grp] - by
+                    outer = r + rg + tol
+                    if not _within(bx, by, vx, vy, outer * outer):
+                        continue  # the group's envelope stays out of reach
+                    lo = grp * GROUP
+                    hi = min(lo + GROUP, n_samples)
+                    inner = r - rg - tol
+                    if inner > 0.0 and _within(bx, by, vx, vy, inner * inner):
+                        hit[lo:hi] = 1  # every sample of the group within r
+                        done[grp] = 1
+                        continue
+                    for s in range(lo, hi):
+                        bx = u0x - qx[j, k, s]
+                        by = u0y - qy[j, k, s]
+                        vx = u1x - qx[j, k + 1, s] - bx
+                        vy = u1y - qy[j, k + 1, s] - by
+                        hit[s] |= _within(bx, by, vx, vy, r2)
             depth += deepest / r
-        count = n_samples
-        if not every:
-            count = 0
-            for s in range(n_samples):
-                count += hit[s]
-        count_out[i] = count
+            count = n_samples
+            if not every:
+                count = 0
+                for s in range(n_samples):
+                    count += hit[s]
+            counts_out[i, j] = count
         depth_out[i] = depth
 
 

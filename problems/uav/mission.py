@@ -188,7 +188,8 @@ class UavOnlinePathProblem:
         if pm.encoding == "controls":
             return ControlsProblem(start, uav_heading_deg, positions_m[1], velocities_m_s[1], threats,
                                    self.n_points, hold_steps=self.controls_hold_steps,
-                                   range_m=sc.uav.radius_m, step_s=sc.time_step_s, **options)
+                                   range_m=sc.uav.radius_m, step_s=sc.time_step_s,
+                                   risk_weight_s=pm.risk_weight_s, **options)
         end = models.plan_end(start, self.aim(positions_m, velocities_m_s), pm.horizon_m)
         if pm.encoding == "heading":
             return HeadingProblem(start, end, uav_heading_deg, threats, self.n_points,

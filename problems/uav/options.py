@@ -141,6 +141,8 @@ class PlanningModel:
     risk_samples : the ``risk`` model's sampled futures per threat and replan (an integer in [1, 65536]).
     risk_horizon_s : how long the ``risk`` model checks a plan, seconds of plan time (in [1, 600]).
     risk_bound : the largest estimated hit probability a ``risk`` plan may have, in [0, 1).
+    risk_weight_s : the controls encoding under ``risk`` adds this many seconds per unit of estimated hit
+        probability to its objective (time), so that of two plans nearly as fast the safer wins.
     """
 
     threat_model: str = "robust"
@@ -158,6 +160,7 @@ class PlanningModel:
     risk_samples: int = 48
     risk_horizon_s: float = 15.0
     risk_bound: float = 0.1
+    risk_weight_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name, allowed in (("threat_model", models.THREAT_MODELS), ("target_model", models.TARGET_MODELS),
@@ -189,6 +192,8 @@ class PlanningModel:
                              "[1, 600]")
         if not (is_real(self.risk_bound) and 0 <= self.risk_bound < 1):
             raise ValueError(f"risk_bound={self.risk_bound!r}: must be a probability in [0, 1)")
+        if not (is_real(self.risk_weight_s) and 0 <= self.risk_weight_s < math.inf):
+            raise ValueError(f"risk_weight_s={self.risk_weight_s!r}: must be a finite number of seconds >= 0")
 
 
 # The paper's planning model exactly (problem=paper_literal): threats held still, the target's current

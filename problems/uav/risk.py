@@ -5,8 +5,8 @@ distribution (a uniform turn in [-30, 30] degrees at every turn instant of missi
 per threat, reflection at the walls) from a random stream of the planner's own (:func:`sample_threats`).
 Every candidate of that replan is checked against the same samples (common random numbers).
 
-A candidate is hit in joint sample ``s`` when UAV0, flying it at its speed, comes within a threat's
-radius (plus the planning margin) of sample ``s`` of that threat. Time runs on a grid of
+A sample of a threat hits a candidate when UAV0, flying it at its speed, comes within the threat's
+radius (plus the planning margin) of it. Time runs on a grid of
 :data:`RISK_STEP_S`: UAV0's and every sample's positions are taken at the grid instants and both move
 linearly in between, and on each cell the closest approach of the two linear motions is exact. That
 is exact for UAV0 flying the controls encoding (one heading per second) and for a threat between its
@@ -16,8 +16,11 @@ a vertex inside a cell (26 m at a 30 degree turn). Counting runs over the first 
 stops at the first grid instant at which the target's prediction (straight on, reflected at the walls)
 is within UAV0's missile range (the mission would have ended there).
 
-The estimate is the fraction of hit joint samples, ``p``; the constraint is ``p <= bound``. The
-violation is 0 exactly when it holds; otherwise ``(p - bound) + sum_j depth_j``, where ``depth_j`` is
+A joint sample is one future per threat; with ``n_j`` of threat j's ``S`` samples hitting, the fraction
+of the ``S^J`` joint samples (every combination) in which some threat hits is ``p = 1 - prod_j (1 -
+n_j / S)``: the estimate, the probability under independent threats with the samples' marginals, of
+lower variance than pairing the samples of the threats one to one. The constraint is ``p <= bound``.
+The violation is 0 exactly when it holds; otherwise ``(p - bound) + sum_j depth_j``, where ``depth_j`` is
 how far the path reaches into threat j's *sample envelope*: at every cell the samples lie within
 ``spread`` of a centre moving linearly (the middle of their bounding box at the grid instants), and
 ``depth_j = max over cells of (r + spread - d_centre) / r`` (0 when the path never enters it). It
@@ -25,8 +28,10 @@ grows as the path goes deeper, also where every sample is hit, so an optimizer c
 
 The envelope is also what makes the compiled kernel fast (:mod:`.kernel_risk`): a cell whose centre
 stays farther than ``r + spread`` from UAV0 cannot hold a hit, and one that comes closer than ``r -
-spread`` hits every sample, so only the cells in between loop over the samples. This module is the
-numpy twin: every cell and every sample, by brute force.
+spread`` hits every sample, so only the cells in between look closer, group by group: each threat's
+samples are ordered by their turns (first turn first) and cut into groups of :data:`GROUP` with
+envelopes of their own, tested the same way, and only the groups in between loop over their samples.
+This module is the numpy twin: every cell and every sample, by brute force.
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ RISK_STEP_S = 1.0  # the time grid of the check, seconds
 # kernels make the same decision whatever their rounding.
 PRUNE_TOLERANCE_M = 1e-6
 _CHUNK = 256  # candidates per block of the brute-force twin (bounds its memory)
+GROUP = 8  # samples per group envelope (one vector of doubles on AVX-512)
 
 
 def fold(x: NDArray[np.float64], half_width_m: float) -> NDArray[np.float64]:
@@ -59,10 +65,12 @@ def fold(x: NDArray[np.float64], half_width_m: float) -> NDArray[np.float64]:
 class ThreatSamples:
     """Sampled futures of J threats at the grid instants ``0, step_s, ..., cells * step_s`` of plan time.
 
-    ``x_m``, ``y_m``: ``(J, cells + 1, S)`` sample positions; ``centre_x_m``, ``centre_y_m``:
-    ``(J, cells + 1)`` the envelope's centre; ``spread_m``: ``(J, cells)`` the largest distance of a
-    sample from the centre over each cell (both move linearly in it, so it is reached at a cell end);
-    ``radius_m``: ``(J,)`` the radii the plan must keep out of (with the planning margin).
+    ``x_m``, ``y_m``: ``(J, cells + 1, S)`` sample positions, each threat's ordered by its turns;
+    ``centre_x_m``, ``centre_y_m``: ``(J, cells + 1)`` the envelope's centre; ``spread_m``: ``(J,
+    cells)`` the largest distance of a sample from the centre over each cell (both move linearly in it,
+    so it is reached at a cell end); ``group_*``: the same per group of :data:`GROUP` consecutive
+    samples, ``(J, cells + 1, groups)`` and ``(J, cells, groups)``; ``radius_m``: ``(J,)`` the radii
+    the plan must keep out of (with the planning margin).
     """
 
     x_m: NDArray[np.float64]
@@ -70,6 +78,9 @@ class ThreatSamples:
     centre_x_m: NDArray[np.float64]
     centre_y_m: NDArray[np.float64]
     spread_m: NDArray[np.float64]
+    group_centre_x_m: NDArray[np.float64]
+    group_centre_y_m: NDArray[np.float64]
+    group_spread_m: NDArray[np.float64]
     radius_m: NDArray[np.float64]
     step_s: float = RISK_STEP_S
 
@@ -83,11 +94,13 @@ class ThreatSamples:
 
     def to_frame(self, start_m: ArrayLike, theta_rad: float) -> ThreatSamples:
         """The same samples in a plan frame (origin ``start_m``, x' axis at ``theta_rad``)."""
-        q = geometry.to_frame(np.stack([self.x_m, self.y_m], axis=-1), start_m, theta_rad)
-        c = geometry.to_frame(np.stack([self.centre_x_m, self.centre_y_m], axis=-1), start_m, theta_rad)
-        return ThreatSamples(np.ascontiguousarray(q[..., 0]), np.ascontiguousarray(q[..., 1]),
-                             np.ascontiguousarray(c[..., 0]), np.ascontiguousarray(c[..., 1]),
-                             self.spread_m, self.radius_m, self.step_s)
+        def moved(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+            q = geometry.to_frame(np.stack([x, y], axis=-1), start_m, theta_rad)
+            return np.ascontiguousarray(q[..., 0]), np.ascontiguousarray(q[..., 1])
+
+        return ThreatSamples(*moved(self.x_m, self.y_m), *moved(self.centre_x_m, self.centre_y_m),
+                             self.spread_m, *moved(self.group_centre_x_m, self.group_centre_y_m),
+                             self.group_spread_m, self.radius_m, self.step_s)
 
 
 def sample_threats(positions_m: ArrayLike, velocities_m_s: ArrayLike, radii_m: ArrayLike,
@@ -99,7 +112,10 @@ def sample_threats(positions_m: ArrayLike, velocities_m_s: ArrayLike, radii_m: A
     Each threat turns by a uniform draw in ``[-max_yaw, max_yaw]`` at the rule's instants and flies
     straight at constant speed in between, in the unbounded plane; folding that motion into the square
     is the reflecting motion, with turns whose distribution is the same (the turn range is symmetric;
-    see :func:`.models.deviation_bound_m`). The draws are taken in one call, shape ``(J, S, turns)``.
+    see :func:`.models.deviation_bound_m`). The draws are taken in one call, shape ``(J, S, turns)``;
+    each threat's samples are then ordered by their draws (first turn first), which changes no
+    estimate (each threat's samples are exchangeable, and :func:`evaluate_numpy` counts them per
+    threat) and keeps the groups of consecutive samples close together.
     """
     pos = np.asarray(positions_m, dtype=float).reshape(-1, 2)
     vel = np.asarray(velocities_m_s, dtype=float).reshape(-1, 2)
@@ -119,12 +135,25 @@ def sample_threats(positions_m: ArrayLike, velocities_m_s: ArrayLike, radii_m: A
     x = pos[:, 0, None, None] + speed[:, None, None] * np.einsum("gl,jsl->jgs", flown, np.cos(legs))
     y = pos[:, 1, None, None] + speed[:, None, None] * np.einsum("gl,jsl->jgs", flown, np.sin(legs))
     x, y = fold(x, rule.half_width_m), fold(y, rule.half_width_m)
+    if draws.shape[2]:
+        for j in range(len(pos)):
+            order = np.lexsort(draws[j, :, ::-1].T)  # the last key is the primary one: the first turn
+            x[j], y[j] = x[j][:, order], y[j][:, order]
+    cx, cy, spread = _envelope(x, y)
+    groups = [_envelope(x[..., lo:lo + GROUP], y[..., lo:lo + GROUP]) for lo in range(0, n_samples, GROUP)]
+    gx, gy, gs = (np.ascontiguousarray(np.stack([g[k] for g in groups], axis=-1)) for k in range(3))
+    return ThreatSamples(np.ascontiguousarray(x), np.ascontiguousarray(y), cx, cy, spread, gx, gy, gs,
+                         radii.copy(), float(step_s))
+
+
+def _envelope(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Centre ``(J, cells + 1)`` (the middle of the samples' bounding box at each grid instant) and
+    spread ``(J, cells)`` of samples ``(J, cells + 1, S)``."""
     cx = 0.5 * (x.max(axis=2) + x.min(axis=2))
     cy = 0.5 * (y.max(axis=2) + y.min(axis=2))
-    dist = np.hypot(x - cx[..., None], y - cy[..., None]).max(axis=2)  # (J, cells + 1)
-    spread = np.maximum(dist[:, :-1], dist[:, 1:])
-    return ThreatSamples(np.ascontiguousarray(x), np.ascontiguousarray(y), cx, cy,
-                         np.ascontiguousarray(spread), radii.copy(), float(step_s))
+    dist = np.hypot(x - cx[..., None], y - cy[..., None]).max(axis=2)
+    return np.ascontiguousarray(cx), np.ascontiguousarray(cy), np.ascontiguousarray(
+        np.maximum(dist[:, :-1], dist[:, 1:]))
 
 
 @dataclass(frozen=True)
@@ -157,7 +186,8 @@ def target_track(setting: RiskSetting, cells: int, half_width_m: float,
 def pack(samples: ThreatSamples, setting: RiskSetting, half_width_m: float, start_m: ArrayLike | None = None,
          theta_rad: float = 0.0) -> tuple[NDArray[np.float64], ...]:
     """The arrays both kernels read, in the frame of a plan (world when ``start_m`` is None):
-    ``(qx, qy, cx, cy, spread, radius, far2, target, params)``. ``far2`` ``(J, cells)``: a cell whose
+    ``(qx, qy, cx, cy, spread, radius, far2, gcx, gcy, gspread, target, params)`` (``g*``: the group
+    envelopes of :class:`ThreatSamples`). ``far2`` ``(J, cells)``: a cell whose
     centre lies farther than its square root from UAV0 at both ends holds no hit (UAV0 and the centre
     move at most one leg each within it); ``target`` ``(cells + 1, 2)`` the target's prediction at the
     grid instants (:func:`target_track`); ``params = (range, bound, step_s)``."""
@@ -169,9 +199,9 @@ def pack(samples: ThreatSamples, setting: RiskSetting, half_width_m: float, star
     moved = np.hypot(np.diff(samples.centre_x_m, axis=1), np.diff(samples.centre_y_m, axis=1))
     reach = (samples.radius_m[:, None] + samples.spread_m + 0.5 * (setting.speed_m_s * samples.step_s + moved)
              + PRUNE_TOLERANCE_M)
-    return (samples.x_m, samples.y_m, np.ascontiguousarray(samples.centre_x_m),
-            np.ascontiguousarray(samples.centre_y_m), samples.spread_m, samples.radius_m,
-            np.ascontiguousarray(reach * reach), np.ascontiguousarray(target), params)
+    return (samples.x_m, samples.y_m, samples.centre_x_m, samples.centre_y_m, samples.spread_m,
+            samples.radius_m, np.ascontiguousarray(reach * reach), samples.group_centre_x_m,
+            samples.group_centre_y_m, samples.group_spread_m, np.ascontiguousarray(target), params)
 
 
 def count_window(ux: NDArray[np.float64], uy: NDArray[np.float64], target: NDArray[np.float64],
@@ -187,7 +217,7 @@ def evaluate_numpy(ux: NDArray[np.float64], uy: NDArray[np.float64], packed: tup
                    cells: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Hit probability and risk violation of UAV0's positions ``ux``, ``uy`` ``(N, >= cells + 1)`` at the
     grid instants, each ``(N,)``; brute force over every cell and sample."""
-    qx, qy, cx, cy, spread, radius, _, target, params = packed
+    qx, qy, cx, cy, spread, radius, _, _, _, _, target, params = packed
     n = len(ux)
     window = count_window(ux, uy, target, params[0], cells)
     prob, viol = np.empty(n), np.empty(n)
@@ -198,26 +228,28 @@ def evaluate_numpy(ux: NDArray[np.float64], uy: NDArray[np.float64], packed: tup
         u0x, u0y = ux[sl, :cells, None], uy[sl, :cells, None]  # (B, K, 1)
         u1x, u1y = ux[sl, 1:cells + 1, None], uy[sl, 1:cells + 1, None]
         counted = (k[None, :] < window[sl, None])  # (B, K)
-        hit = np.zeros((u0x.shape[0], qx.shape[2]), dtype=bool)
+        counts = np.zeros((u0x.shape[0], len(radius)))
         depth = np.zeros(u0x.shape[0])
         for j in range(len(radius)):
             r = radius[j]
             bx, by = u0x - qx[j, None, :cells], u0y - qy[j, None, :cells]  # (B, K, S)
             vx, vy = u1x - qx[j, None, 1:cells + 1] - bx, u1y - qy[j, None, 1:cells + 1] - by
-            hit |= (within(bx, by, vx, vy, r * r) & counted[..., None]).any(axis=1)
+            counts[:, j] = (within(bx, by, vx, vy, r * r) & counted[..., None]).any(axis=1).sum(axis=1)
             dc = np.sqrt(_closest_sq(u0x[..., 0], u0y[..., 0], u1x[..., 0], u1y[..., 0], cx[j, None, :cells],
                                      cy[j, None, :cells], cx[j, None, 1:cells + 1], cy[j, None, 1:cells + 1],
                                      tiny))  # (B, K)
             e = np.where(counted, r + spread[j, None, :cells] - dc, 0.0)
             depth += np.maximum(e.max(axis=1, initial=0.0), 0.0) / r
-        prob[sl], viol[sl] = _combine(hit.sum(axis=1), depth, qx.shape[2], params[1])
+        prob[sl], viol[sl] = combine(counts, depth, qx.shape[2], params[1])
     return prob, viol
 
 
-def _combine(count: NDArray, depth: NDArray, n_samples: int,
-             bound: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Probability and violation from the joint samples hit and the envelope depth."""
-    p = np.asarray(count, dtype=float) / n_samples
+def combine(counts: NDArray, depth: NDArray, n_samples: int,
+            bound: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Probability and violation from each threat's samples hit ``(N, J)`` and the envelope depth
+    ``(N,)``, in numpy for both kernels (so that they round alike)."""
+    miss = 1.0 - np.asarray(counts, dtype=float) / n_samples
+    p = 1.0 - np.prod(miss, axis=1)
     return p, np.where(p > bound, (p - bound) + depth, 0.0)
 
 
@@ -278,6 +310,6 @@ def check(ux: NDArray[np.float64], uy: NDArray[np.float64], packed: tuple[NDArra
     if kernel is None:
         return evaluate_numpy(ux, uy, packed, cells)
     n = len(ux)
-    count, depth = np.empty(n), np.empty(n)
-    kernel.risk_pass(np.ascontiguousarray(ux), np.ascontiguousarray(uy), *packed, cells, count, depth)
-    return _combine(count, depth, packed[0].shape[2], packed[-1][1])
+    counts, depth = np.empty((n, len(packed[5]))), np.empty(n)
+    kernel.risk_pass(np.ascontiguousarray(ux), np.ascontiguousarray(uy), *packed, cells, counts, depth)
+    return combine(counts, depth, packed[0].shape[2], packed[-1][1])
