@@ -6,6 +6,8 @@
   :class:`~metaopt.problems.uav.PlanOptions`, with their defaults (a field added there is a parameter
   here);
 - ``paper_literal``: a preset of ``paper``, the paper's planning model exactly (``PAPER_MODEL``);
+- ``paper_robust``: a preset of ``paper``, worst-case threat disks (``ROBUST_MODEL``, the default before
+  the risk model);
 - ``paper_t0``: the plan at t = 0 of the paper's mission, a static problem (the paper's figure 6), with
   ``n_points`` and the plan options.
 """
@@ -19,6 +21,7 @@ import numpy as np
 
 from metaopt.problems.uav import (
     PAPER_MODEL,
+    ROBUST_MODEL,
     EqualStepProblem,
     MissionOptions,
     PlanningModel,
@@ -53,6 +56,9 @@ class Paper(PlanOptions, PlanningModel, MissionOptions):  # fields: mission, mod
 
 register_preset("paper_literal", "paper", _values(PAPER_MODEL, PlanningModel),
                 "The paper's mission under the paper's planning model exactly.")
+register_preset("paper_robust", "paper", _values(ROBUST_MODEL, PlanningModel),
+                "The paper's mission under worst-case threat disks (problem=paper's model before the risk "
+                "model).")
 
 
 @dataclass(frozen=True)
