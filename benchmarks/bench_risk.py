@@ -1,7 +1,7 @@
 """Speed of the risk model (issue 17): the compiled risk kernel against its numpy twin, and the replan time
 of IWPA at Table 1, side by side in one run.
 
-    python benchmarks/bench_risk.py [--repeats 5] [--seeds 100-104] [--no-missions]
+    python benchmarks/bench_risk.py [--repeats 5] [--seeds 100-104] [--no-missions] [--write-docs]
 
 1. Kernel throughput: evaluations per second of one plan under the risk model at problem=paper's
    sample count, numba against numpy in alternating repeats (so that both see the same machine load),
@@ -9,9 +9,11 @@ of IWPA at Table 1, side by side in one run.
    (UAV0 amid the threats after their first turn, where most candidates pass near a sample).
 2. Replan time: IWPA at Table 1 flying problem=paper's missions on tuning seeds, in process, one
    thread: the whole replan (instance, samples, optimizer, checks, fallback) and the optimizer's part,
-   median and maximum over every replan; and the same missions under the planning model problem=paper
-   had before the risk model (robust disks, equal steps, evasive fallback), as the scale of this
-   machine at the moment of the run.
+   median and maximum over every replan; and the same missions under problem=paper_robust (the model
+   problem=paper had before the risk model: robust disks, equal steps, evasive fallback), as the scale
+   of this machine at the moment of the run.
+
+``--write-docs`` also writes the block ``bench_risk`` of docs/performance.md.
 
 Every figure is this machine's, measured in this run; the ratios are what carries to another machine.
 """
@@ -20,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import time
@@ -31,16 +32,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from tune_planning import BASELINE, parse_seeds  # noqa: E402
+from tune_planning import parse_seeds  # noqa: E402
 
 
 def preset(name: str) -> dict:
-    """The mission options of ``conf/problem/NAME.yaml`` (what ``problem=NAME`` flies)."""
-    from omegaconf import OmegaConf
+    """The mission options ``problem=NAME`` flies (a registered problem or preset, its defaults)."""
+    from metaopt.registry import load_builtins, problem_defaults
 
-    cfg = OmegaConf.to_container(OmegaConf.load(ROOT / "conf" / "problem" / f"{name}.yaml"))
-    assert isinstance(cfg, dict)
-    return {k: v for k, v in cfg.items() if k not in ("defaults", "name")}
+    load_builtins()
+    return problem_defaults(name)
 
 
 def plan_problem(encoding: str, kernel: str, crowded: bool):
@@ -104,42 +104,54 @@ def missions(options: dict, seeds: list[int]) -> dict:
 
 
 def main() -> None:
+    from _pages import command, provenance, write_blocks
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seeds", default="100-104")
     ap.add_argument("--no-missions", action="store_true")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="also write the block bench_risk of docs/performance.md")
     args = ap.parse_args()
+    lines: list[str] = []
+
+    def out(text: str = "") -> None:
+        print(text, flush=True)
+        lines.append(text)
+
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"Machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}, Python "
-          f"{platform.python_version()}, numpy {np.__version__}; load average at start {load:.1f}; "
-          f"`python benchmarks/bench_risk.py --repeats {args.repeats} --seeds {args.seeds}`\n")
+    out(f"{provenance(command(drop=['--write-docs']))} Load average at the start {load:.1f}.\n")
     samples = preset("paper")["risk_samples"]
-    print(f"### Risk kernel against its numpy twin ({samples} samples per threat, problem=paper's horizon)\n")
-    print("| encoding | state | batch | numpy (evals/s) | numba (evals/s) | numba / numpy |")
-    print("|---|---|---:|---:|---:|---:|")
+    out(f"Risk kernel against its numpy twin ({samples} samples per threat, problem=paper's horizon):\n")
+    out("| encoding | state | batch | numpy (evals/s) | numba (evals/s) | numba / numpy |")
+    out("|---|---|---:|---:|---:|---:|")
     for encoding in ("controls", "equal_step"):
         for crowded in (False, True):
             for batch in (100, 10_000):
                 a, b, ratio = throughput(encoding, crowded, batch, args.repeats)
                 state = "crowded" if crowded else "t = 0"
-                print(f"| {encoding} | {state} | {batch:,} | {a:,.0f} | {b:,.0f} | {ratio:.0f}x |",
-                      flush=True)
-    if args.no_missions:
-        return
-    seeds = parse_seeds(args.seeds)
-    print(f"\n### Replan time of IWPA at Table 1 (tuning seeds {args.seeds}, in process, one thread)\n")
-    print("| planning model | replans | whole replan: median (s) | max (s) | optimizer: median (s) | "
-          "max (s) | evaluations per replan (median) | optimizer time per evaluation (us) |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
-    runs = {"problem=paper": preset("paper"), "before the risk model": {**preset("paper"), **BASELINE}}
-    for name, options in runs.items():
-        r = missions(options, seeds)
-        print(f"| {name} | {r['replans']} | {r['replan_median']:.3f} | {r['replan_max']:.3f} | "
-              f"{r['optimizer_median']:.3f} | {r['optimizer_max']:.3f} | {r['evals_median']:,.0f} | "
-              f"{r['per_eval_us']:.2f} |", flush=True)
-        print(f"<!-- {name}: {'; '.join(r['outcomes'])} -->")
+                out(f"| {encoding} | {state} | {batch:,} | {a:,.0f} | {b:,.0f} | {ratio:.0f}x |")
+    if not args.no_missions:
+        seeds = parse_seeds(args.seeds)
+        out(f"\nReplan time of IWPA at Table 1 (tuning seeds {args.seeds}, in process, one thread):\n")
+        out("| planning model | replans | whole replan: median (s) | max (s) | optimizer: median (s) | "
+            "max (s) | evaluations per replan (median) | optimizer time per evaluation (us) |")
+        out("|---|---:|---:|---:|---:|---:|---:|---:|")
+        runs = {"problem=paper": preset("paper"), "problem=paper_robust": preset("paper_robust")}
+        outcomes = []
+        for name, options in runs.items():
+            r = missions(options, seeds)
+            out(f"| {name} | {r['replans']} | {r['replan_median']:.3f} | {r['replan_max']:.3f} | "
+                f"{r['optimizer_median']:.3f} | {r['optimizer_max']:.3f} | {r['evals_median']:,.0f} | "
+                f"{r['per_eval_us']:.2f} |")
+            outcomes.append(f"{name}: {'; '.join(r['outcomes'])}")
+        out("")
+        for o in outcomes:
+            out(f"- missions, {o}")
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"\nLoad average at the end: {load:.1f}")
+    out(f"\nLoad average at the end: {load:.1f}.")
+    if args.write_docs:
+        write_blocks({ROOT / "docs" / "performance.md": {"bench_risk": "\n".join(lines).rstrip()}})
 
 
 if __name__ == "__main__":

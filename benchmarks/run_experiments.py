@@ -2,10 +2,15 @@
 
     python benchmarks/run_experiments.py [--only study,planning] [--launcher parallel] [--no-sweeps]
 
-Parts (``--only``; the default ``study`` takes about an hour on two cores, over the 45 minutes it was
-meant to: the page states the job time it took):
+Parts (``--only``; the page states the job time each took):
 
-- ``study`` (issue 10): the clairvoyant ceiling and the sweeps ``study_table1`` (WPA and IWPA at Table 1
+- ``risk`` (issue 17, the default): the clairvoyant ceiling on the report seeds 1000-1199 and the sweeps
+  ``study_risk`` (IWPA at Table 1 under problem=paper, the risk model, on 1000-1199),
+  ``study_risk_budget`` (every optimizer and the lattice reference at 20 000 evaluations per replan on
+  1000-1099), ``study_risk_lattice`` (the reference on 1100-1199) and ``study_risk_robust`` (IWPA at
+  20 000 under problem=paper_robust, the former default, on 1000-1099); the issue's targets measured;
+- ``study`` (issue 10, under problem=paper_robust's model as it was then; about an hour on two
+  cores): the clairvoyant ceiling and the sweeps ``study_table1`` (WPA and IWPA at Table 1
   under the default planning model and the paper's), ``study_budget`` and ``study_cmaes`` (every
   optimizer at 20 000 evaluations per replan) and ``study_deadline`` (every optimizer with the same
   0.02 s deadline per replan), all on the report seeds 1000-1099; then the regret against the ceiling,
@@ -45,9 +50,11 @@ from _study_page import (
     study_section,
     write_section,
 )
+from _study_risk import risk_section
 from _study_tables import arm_label, load
 
 PARTS = {
+    "risk": ["study_risk", "study_risk_budget", "study_risk_lattice", "study_risk_robust"],
     "study": ["study_table1", "study_budget", "study_cmaes", "study_deadline"],
     "planning": ["planning", "planning_de", "planning_horizon_de", "planning_horizon"],
 }
@@ -120,6 +127,50 @@ def _nevergrad_replan_seconds() -> float:
     return time.perf_counter() - t0
 
 
+def run_risk(launcher: str, run: bool = True) -> None:
+    """Issue 17's study: the ceiling on 1000-1199, the four risk sweeps, their reports, the page block."""
+    started = time.perf_counter()
+    ceiling_cmd = [sys.executable, "-m", "metaopt.uav.ceiling", "--scenario-seeds", "1000-1199", "--out",
+                   "sweeps/ceiling200"]
+    if run:
+        sh(ceiling_cmd)
+    commands = [" ".join(["python", *ceiling_cmd[1:]])]
+    for name in PARTS["risk"]:
+        commands.append(sweep(name, launcher, run))
+    commands.append(report("study_risk", ["sweeps/study_risk", "sweeps/ceiling200"], "optimizer,problem"))
+    commands.append(report("study_risk_budget", ["sweeps/study_risk_budget", "sweeps/study_risk_robust",
+                                                 "sweeps/ceiling200"], "optimizer,problem"))
+    ceiling = load(["sweeps/ceiling200"])
+    head = load(["sweeps/study_risk"])
+    budget = load(["sweeps/study_risk_budget"])
+    lattice = load(["sweeps/study_risk_lattice"])
+    robust = load(["sweeps/study_risk_robust"])
+    for d in (head, budget, lattice, robust):
+        d["label"] = d.apply(arm_label, axis=1)
+    reference = pd.concat([budget[budget.optimizer == "lattice"], lattice], ignore_index=True)
+    headline = pd.concat([head, reference], ignore_index=True)
+    minutes = (time.perf_counter() - started) / 60
+    summary = ROOT / "sweeps" / "ceiling200" / "summary.csv"
+    jobs = job_minutes([head, budget, lattice, robust], summary)
+    top = header(minutes, commands, jobs, ceiling=True, run=run)
+    write_section("risk", risk_section(top, ceiling, headline, budget, robust, _kernel_ratio(), jobs))
+
+
+def _kernel_ratio() -> float | None:
+    """The risk kernel's speed-up over its numpy twin as docs/performance.md's bench_risk block has it
+    (controls encoding, crowded state, batch 10 000), None when the block is not there."""
+    import re
+
+    from metaopt import docblocks
+
+    page = ROOT / "docs" / "performance.md"
+    if "bench_risk" not in docblocks.block_names(page):
+        return None
+    text = docblocks.read_block(page, "bench_risk")
+    m = re.search(r"^\| controls \| crowded \| 10,000 \|.*\| (\d+)x \|$", text, re.M)
+    return float(m.group(1)) if m else None
+
+
 def run_planning(launcher: str, run: bool = True) -> None:
     started = time.perf_counter()
     commands = [sweep(name, launcher, run) for name in PARTS["planning"]]
@@ -138,7 +189,7 @@ def run_planning(launcher: str, run: bool = True) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", default="study", help="comma-separated parts: study, planning")
+    ap.add_argument("--only", default="risk", help="comma-separated parts: risk, study, planning")
     ap.add_argument("--launcher", default="parallel")
     ap.add_argument("--no-sweeps", action="store_true",
                     help="report the sweeps as they are, without launching them (resume them first)")
@@ -149,6 +200,8 @@ def main() -> None:
         print(f"run_experiments: error: unknown part {unknown[0]!r}; allowed: {', '.join(PARTS)}",
               file=sys.stderr)
         raise SystemExit(2)
+    if "risk" in parts:
+        run_risk(args.launcher, not args.no_sweeps)
     if "study" in parts:
         run_study(args.launcher, not args.no_sweeps)
     if "planning" in parts:

@@ -21,19 +21,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from datetime import date
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "algorithms.md"
-BEGIN, END = "<!-- BEGIN GENERATED: tune_planning -->", "<!-- END GENERATED: tune_planning -->"
 
 # The planning model of problem=paper before issue 17 (robust disks grown for 10 s, predicted target,
 # 8 km horizon, equal steps, evasive fallback over 5 s): the baseline.
@@ -156,15 +152,6 @@ def failures(rows: dict[tuple[str, str, int], dict[str, Any]], cells: list[str],
     return "\n".join(out)
 
 
-def write_docs(text: str) -> None:
-    doc = DOC.read_text()
-    if BEGIN not in doc or END not in doc:
-        raise SystemExit(f"tune_planning: {DOC} has no generated block {BEGIN} ... {END}")
-    head, rest = doc.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    DOC.write_text(head + BEGIN + "\n" + text + "\n" + END + tail)
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cells", default=",".join(CELLS))
@@ -199,12 +186,14 @@ def main(argv: list[str] | None = None) -> None:
     print(text)
     print(failures(rows, cells, optimizers, seeds))
     if args.write_docs:
+        from _pages import provenance, write_blocks
+
         cmd = ("python benchmarks/tune_planning.py --cells " + ",".join(cells) + f" --optimizers "
-               f"{','.join(optimizers)} --seeds {args.seeds}")
-        machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-        write_docs(f"Scenario seeds {args.seeds} (tuning seeds), `{cmd}`, {date.today().isoformat()}, "
-                   f"{machine}; wall times are this shared machine's.\n\n{text}\n\nMissions lost:\n\n"
-                   f"{failures(rows, cells, optimizers, seeds) or '- none'}")
+               f"{','.join(optimizers)} --seeds {args.seeds} --jobs {args.jobs}")
+        block = (f"Scenario seeds {args.seeds} (tuning seeds). {provenance(cmd)} Wall times are this shared "
+                 f"machine's, {args.jobs} mission(s) at a time.\n\n{text}\n\nMissions lost:\n\n"
+                 f"{failures(rows, cells, optimizers, seeds) or '- none'}")
+        write_blocks({DOC: {"tune_planning": block}})
     print(f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
 

@@ -22,7 +22,8 @@ pytestmark = pytest.mark.slow  # every test here starts subprocesses
 SMALL = ["budget.max_iterations=2", "optimizer.pack_size=20", "problem.max_time_s=4"]
 AIRCRAFT = ["uav0", "target", "threat1", "threat2", "threat3"]
 PNG = b"\x89PNG\r\n\x1a\n"
-WALL_KEYS = {"mission_wall_s", "plan_seconds_median", "plan_seconds_max", "replan_seconds_median", "wall_s"}
+WALL_KEYS = {"mission_wall_s", "plan_seconds_median", "plan_seconds_max", "replan_seconds_median",
+             "replan_seconds_max", "wall_s"}
 
 
 def _env():
@@ -104,8 +105,10 @@ def _check_mission_dir(run_dir: Path, optimizer: str):
     assert isinstance(fp["objective"], float) and math.isfinite(fp["objective"])
     assert isinstance(fp["feasible"], bool)
     assert (fp["paper_cost"] is not None) == fp["feasible"]  # +inf (null) exactly when infeasible
-    if fp["feasible"]:
-        assert fp["paper_cost"] > 7800.0
+    if fp["feasible"] and res["planning"]["encoding"] == "controls":
+        assert fp["paper_cost"] >= 34.0  # its cost is the time to the target in range: >= 34 s
+    elif fp["feasible"]:
+        assert fp["paper_cost"] > 7800.0  # eq. 8: at least the straight line's 7800 m
 
     # trajectory.csv: one row per second per aircraft
     header, rows = _read_csv(run_dir / "trajectory.csv")
@@ -137,12 +140,15 @@ def _check_mission_dir(run_dir: Path, optimizer: str):
     header, rows = _read_csv(run_dir / "plans.csv")
     assert header[:12] == ["t", "index", "x", "y", "objective", "paper_cost", "violation", "feasible",
                            "evaluations", "iterations", "wall_s", "stop_reason"]
+    planning = res["planning"]
+    # the start and 9 stations and the end; or the start and a vertex per second of 9 held commands
+    waypoints = 9 * round(planning["controls_step_s"]) + 1 if planning["encoding"] == "controls" else 11
     plan_times = sorted({float(r[0]) for r in rows})
     assert plan_times == [0.0, 1.0, 2.0, 3.0]
     total = 0
     for t in plan_times:
         plan = [r for r in rows if float(r[0]) == t]
-        assert [int(r[1]) for r in plan] == list(range(11))
+        assert [int(r[1]) for r in plan] == list(range(waypoints))
         assert {r[8] for r in plan} == {plan[0][8]} and {r[11] for r in plan} == {"max_iterations"}
         assert {int(r[9]) for r in plan} == {2}
         total += int(plan[0][8])

@@ -89,7 +89,7 @@ BAD_VALUES = [
     ("problem.min_segment_m=0", "problem.min_segment_m=0"),
     ("problem.min_segment_m=-5", "problem.min_segment_m=-5"),
     ("problem.distance_floor_m=0", "problem.distance_floor_m=0"),
-    ("problem.distance_floor_m=5000", "problem.distance_floor_m=5000"),
+    ("problem=paper_robust problem.distance_floor_m=5000", "problem.distance_floor_m=5000"),
     # budgets and the planner
     ("budget.evaluations_per_plan=-5", "budget.evaluations_per_plan=-5"),
     ("budget.evaluations_per_plan=0", "budget.evaluations_per_plan=0"),
@@ -567,7 +567,8 @@ def test_an_unwritable_sweep_folder_is_one_line_before_anything_runs(tmp_path):
     (["+optimizer=de", "problem=sphere", "seed=0,-1"], "seed=-1"),
     (["+optimizer=de", "budget.evaluations_per_plan=5,-5"], "budget.evaluations_per_plan=-5"),
     (["optimizer=de", "seed=0,1"], "write +optimizer=de"),
-    (["+optimizer=de", "reference.lower_bound=true", "problem.threat_model=static,robust"], "robust"),
+    (["+optimizer=de", "reference.lower_bound=true", "problem.encoding=equal_step",
+      "problem.threat_model=static,robust"], "robust"),
 ])
 def test_a_sweep_checks_every_job_before_launching(tmp_path, args, needle):
     p = _run(["-m", *args, f"hydra.sweep.dir={tmp_path / 's'}"], tmp_path)

@@ -82,7 +82,7 @@ def test_plan_end_cuts_at_the_horizon():
 
 def test_mission_plans_toward_the_predicted_aim_within_the_horizon():
     sc = Scenario.paper()
-    m = UavOnlinePathProblem(sc, target_model="predicted", horizon_m=6000.0)
+    m = UavOnlinePathProblem(sc, target_model="predicted", horizon_m=6000.0, encoding="equal_step")
     pos, vel = m.initial_state()
     p = m.instance(pos, vel)
     aim, _ = aim_point(pos[0], 200.0, pos[1], vel[1], 5000.0, HW)
@@ -551,7 +551,8 @@ def test_default_model_is_the_measured_one_and_paper_model_the_papers():
     (["problem.target_model=future"], "problem.target_model='future'"),
     (["problem.fallback=pray"], "problem.fallback='pray'"),
     (["problem.encoding=heading", "problem.heading_step_m=100"], "step_m=100: must be >= min_segment_m=500"),
-    (["+optimizer=convex"], "convex supports threat_model=static only"),
+    (["+optimizer=convex"], "convex supports encoding=equal_step and threat_model=static only, not "
+                            "encoding=controls"),
     (["+optimizer=convex", "problem=paper_literal", "problem.encoding=heading"],
      "convex supports encoding=equal_step only"),
     (["+optimizer=convex", "problem=paper_literal", "problem.threat_model=risk"],

@@ -13,7 +13,7 @@ hydra:
   sweeper:
     params:
       +optimizer: de
-      problem.encoding: equal_step,heading
-      problem.threat_model: static,predicted,robust
+      problem.encoding: equal_step,heading,controls
+      problem.threat_model: static,predicted,robust,risk
       problem.target_model: current,predicted
       scenario_seed: range(1000,1050)

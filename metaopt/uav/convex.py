@@ -108,6 +108,11 @@ class Convex(Optimizer):
 
         # The relaxation's minorants and the restriction's clearance rows hold for disks at rest on a
         # path of equal steps; under any other planning model the bound would not be certified.
+        encoding = getattr(problem, "encoding", None)
+        if encoding == "controls":
+            raise ConfigError("convex supports encoding=equal_step and threat_model=static only, not "
+                              "encoding=controls (problem=paper plans in controls under risk: use "
+                              "problem=paper_literal)")
         if isinstance(problem, PlanProblem) and problem.encoding != "equal_step":
             raise ConfigError(f"convex supports encoding=equal_step only, not encoding={problem.encoding}")
         if isinstance(problem, PlanProblem) and problem.threat_model != "static":

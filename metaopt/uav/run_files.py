@@ -210,6 +210,7 @@ def mission_summary(result: MissionResult, scenario: Scenario, meta: Mapping[str
         "plan_seconds_max": float(max(walls)) if walls else 0.0,
         "replan_seconds_median": float(statistics.median(p.replan_s for p in result.plans))
         if result.plans else 0.0,
+        "replan_seconds_max": float(max(p.replan_s for p in result.plans)) if result.plans else 0.0,
         "infeasible_plans": sum(not p.feasible for p in result.plans),
         "deadline_hits": sum(p.stop_reason == "max_seconds" for p in result.plans),
         "first_plan": first,

@@ -198,13 +198,15 @@ class PlanningModel:
 
 # The default before the risk model (problem=paper_robust): worst-case disks grown for 10 s, aimed at the
 # target's predicted intercept 8 km ahead, in equal steps, with the evasive fallback over 5 s.
-ROBUST_MODEL = PlanningModel(threat_model="robust", encoding="equal_step", fallback="evasive",
+ROBUST_MODEL = PlanningModel(threat_model="robust", robust_horizon_s=10.0, target_model="predicted",
+                             horizon_m=8000.0, encoding="equal_step", fallback="evasive",
                              fallback_horizon_s=5.0)
 
 # The paper's planning model exactly (problem=paper_literal): threats held still, the target's current
 # position, all the way to it, in equal steps, flown as planned.
-PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None, fallback="none",
-                            fallback_horizon_s=10.0, robust_horizon_s=None)
+PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None,
+                            encoding="equal_step", fallback="none", fallback_horizon_s=10.0,
+                            robust_horizon_s=None)
 
 
 def field_names(cls: type) -> tuple[str, ...]:
