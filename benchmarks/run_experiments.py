@@ -6,9 +6,10 @@ Parts (``--only``; the page states the job time each took):
 
 - ``risk`` (issue 17, the default): the clairvoyant ceiling on the report seeds 1000-1199 and the sweeps
   ``study_risk`` (IWPA at Table 1 under problem=paper, the risk model, on 1000-1199),
-  ``study_risk_budget`` (every optimizer and the lattice reference at 20 000 evaluations per replan on
-  1000-1099), ``study_risk_lattice`` (the reference on 1100-1199) and ``study_risk_robust`` (IWPA at
-  20 000 under problem=paper_robust, the former default, on 1000-1099); the issue's targets measured;
+  ``study_risk_budget`` (every optimizer at 20 000 evaluations per replan on 1000-1099),
+  ``study_risk_robust`` (IWPA at 20 000 under problem=paper_robust, the former default, on 1000-1099)
+  and ``study_risk_lattice`` (the exhaustive lattice reference at 20 000 on 1000-1199); the issue's
+  targets measured;
 - ``study`` (issue 10, under problem=paper_robust's model as it was then; about an hour on two
   cores): the clairvoyant ceiling and the sweeps ``study_table1`` (WPA and IWPA at Table 1
   under the default planning model and the paper's), ``study_budget`` and ``study_cmaes`` (every
@@ -54,7 +55,7 @@ from _study_risk import risk_section
 from _study_tables import arm_label, load
 
 PARTS = {
-    "risk": ["study_risk", "study_risk_budget", "study_risk_lattice", "study_risk_robust"],
+    "risk": ["study_risk", "study_risk_budget", "study_risk_robust", "study_risk_lattice"],
     "study": ["study_table1", "study_budget", "study_cmaes", "study_deadline"],
     "planning": ["planning", "planning_de", "planning_horizon_de", "planning_horizon"],
 }
@@ -132,14 +133,16 @@ def run_risk(launcher: str, run: bool = True) -> None:
     started = time.perf_counter()
     ceiling_cmd = [sys.executable, "-m", "metaopt.uav.ceiling", "--scenario-seeds", "1000-1199", "--out",
                    "sweeps/ceiling200"]
-    if run:
+    summary = ROOT / "sweeps" / "ceiling200" / "summary.csv"
+    if run and not summary.exists():  # the ceiling does not resume; a finished one is kept
         sh(ceiling_cmd)
     commands = [" ".join(["python", *ceiling_cmd[1:]])]
     for name in PARTS["risk"]:
         commands.append(sweep(name, launcher, run))
     commands.append(report("study_risk", ["sweeps/study_risk", "sweeps/ceiling200"], "optimizer,problem"))
     commands.append(report("study_risk_budget", ["sweeps/study_risk_budget", "sweeps/study_risk_robust",
-                                                 "sweeps/ceiling200"], "optimizer,problem"))
+                                                 "sweeps/study_risk_lattice", "sweeps/ceiling200"],
+                           "optimizer,problem"))
     ceiling = load(["sweeps/ceiling200"])
     head = load(["sweeps/study_risk"])
     budget = load(["sweeps/study_risk_budget"])
@@ -147,13 +150,12 @@ def run_risk(launcher: str, run: bool = True) -> None:
     robust = load(["sweeps/study_risk_robust"])
     for d in (head, budget, lattice, robust):
         d["label"] = d.apply(arm_label, axis=1)
-    reference = pd.concat([budget[budget.optimizer == "lattice"], lattice], ignore_index=True)
-    headline = pd.concat([head, reference], ignore_index=True)
+    headline = pd.concat([head, lattice], ignore_index=True)
+    paired = pd.concat([budget, lattice[lattice.scenario_seed < 1100]], ignore_index=True)
     minutes = (time.perf_counter() - started) / 60
-    summary = ROOT / "sweeps" / "ceiling200" / "summary.csv"
     jobs = job_minutes([head, budget, lattice, robust], summary)
     top = header(minutes, commands, jobs, ceiling=True, run=run)
-    write_section("risk", risk_section(top, ceiling, headline, budget, robust, _kernel_ratio(), jobs))
+    write_section("risk", risk_section(top, ceiling, headline, paired, robust, _kernel_ratio(), jobs))
 
 
 def _kernel_ratio() -> float | None:

@@ -1,6 +1,6 @@
 # @package _global_
-# The exhaustive lattice reference at 20 000 evaluations per replan under problem=paper on the report seeds
-# 1100-1199 (with study_risk_budget's 1000-1099: all 200 seeds of issue 17's headline):
+# The exhaustive lattice reference at 20 000 evaluations per replan under problem=paper on the 200 report
+# seeds 1000-1199 (issue 17's headline arms; its seeds 1000-1099 pair with study_risk_budget's arms):
 #   python -m metaopt -m +experiment=study_risk_lattice hydra/launcher=parallel
 seed: ${scenario_seed}
 budget:
@@ -12,4 +12,4 @@ hydra:
   sweeper:
     params:
       +optimizer: lattice
-      scenario_seed: range(1100,1200)
+      scenario_seed: range(1000,1200)
