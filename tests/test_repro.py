@@ -207,6 +207,19 @@ def test_a_bad_switch_value_is_refused_in_one_line():
     assert "METAOPT_NUMBA_CPU='native': allowed values are baseline, host" in r.stderr.strip().splitlines()[-1]
 
 
+@pytest.mark.slow
+def test_the_command_line_refuses_a_bad_switch_value_with_status_2(tmp_path):
+    full = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_CPU", "METAOPT_NUMBA"))}
+    full["METAOPT_NUMBA_CPU"] = "native"
+    r = subprocess.run([sys.executable, "-m", "metaopt", "+optimizer=iwpa", "problem=paper",
+                        f"hydra.run.dir={tmp_path / 'run'}"], env=full, capture_output=True, text=True,
+                       cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        "metaopt: error: METAOPT_NUMBA_CPU='native': allowed values are baseline, host"]
+    assert not (tmp_path / "run").exists()
+
+
 NPY_NO_AVX512 = "AVX512_SPR AVX512_ICL X86_V4"
 OTHER_CPUS = {
     # numba told to compile for a CPU without FMA: the pin must override it
@@ -218,9 +231,6 @@ OTHER_CPUS = {
                           "NPY_DISABLE_CPU_FEATURES": NPY_NO_AVX512 + " X86_V3",
                           "OPENBLAS_CORETYPE": "Nehalem", "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-AVX2,-FMA,-AVX512F"},
 }
-_NOT_YET = pytest.mark.xfail(
-    strict=True, reason="numpy's arctan2 and BLAS dot products on the mission's path still follow the CPU "
-                        "(docs/reproducibility.md, 'What is left'): remove this mark with that change")
 
 
 def _mission_files(where: Path, env: dict[str, str], cache: Path) -> dict[str, str]:
@@ -245,8 +255,7 @@ def here(tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.skipif(not X86, reason="the emulated CPUs are x86-64 ones")
-@pytest.mark.parametrize("other", [pytest.param(k, marks=() if k.startswith("numba") else _NOT_YET)
-                                   for k in OTHER_CPUS])
+@pytest.mark.parametrize("other", list(OTHER_CPUS))
 def test_a_short_mission_writes_the_same_files_on_another_cpu(here, other):
     root, files = here
     assert _mission_files(root / other.replace(" ", "_"), OTHER_CPUS[other], root / "cache") == files

@@ -28,6 +28,7 @@ from metaopt.app.job import Job, JobFailed, already_done, config_hash, write_err
 from metaopt.app.launch import writable  # noqa: F401  (part of this module's interface)
 from metaopt.app.schema import register_configs
 from metaopt.core import ConfigError
+from metaopt.problems.numerics import numba_switch
 
 CONFIG_MODULE = "metaopt.conf"
 guard.install()
@@ -196,6 +197,10 @@ def _sweep_overrides(argv: list[str]) -> list[str]:
 
 
 def main() -> None:
+    try:
+        numba_switch()  # the UAV physics refuses a bad value at import, with a traceback
+    except ValueError as e:
+        _fail(one_line(e))
     try:
         plugins.absolute_plugin_paths()
         plugins.load_plugins()

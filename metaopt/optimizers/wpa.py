@@ -16,6 +16,7 @@ The odour of the paper is maximised; we minimise its negative under the shared c
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -23,10 +24,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from metaopt.core import Evaluator, Optimizer, check_bool, check_choice, check_number
+from metaopt.problems import numerics
 from metaopt.registry import register
 
 DIRECTION_MODES = ("paper", "random")
 DIRECTION_PHASE_FORMS = ("scaled", "alone")
+
+
+@functools.cache
+def _wander_coefficients(h: int) -> NDArray[np.float64]:
+    """sin(2 pi k / h) for k = 1..h (eq. 12's directions), the same bits on every CPU (libm's sin is not),
+    computed once per h."""
+    coef = numerics.cos_sin(2.0 * np.pi * np.arange(1, h + 1) / h)[1]
+    coef.flags.writeable = False
+    return coef
 
 
 @register("wpa")
@@ -138,7 +149,7 @@ class WPA(Optimizer):
         order = rank.order(pack.f, pack.v)
         scouts = order[order != pack.lead][:n_scouts]
         active = scouts.copy()
-        coef = np.sin(2.0 * np.pi * np.arange(1, h + 1) / h)  # (h,)
+        coef = _wander_coefficients(h)  # (h,)
         for _ in range(self.max_wander):
             if active.size == 0:
                 break

@@ -17,10 +17,10 @@ Every length is metres, every angle degrees.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from . import numerics
 
 VIABLE_TOLERANCE_M = 1e-6  # rounding slack, so a state on a circle that touches a wall stays viable
 
@@ -28,8 +28,8 @@ VIABLE_TOLERANCE_M = 1e-6  # rounding slack, so a state on a circle that touches
 def turn_circle(step_m: float, max_turn_deg: float) -> tuple[float, float]:
     """``(radius_m, offset_deg)`` of the circle of a turn held at the limit: its centre lies at
     ``radius_m`` from the aircraft, ``offset_deg`` to the left (or right) of its heading."""
-    half = math.radians(max_turn_deg) / 2.0
-    return step_m / (2.0 * math.sin(half)), 90.0 + max_turn_deg / 2.0
+    sin_half = numerics.cos_sin_deg(max_turn_deg / 2.0)[1]
+    return step_m / (2.0 * sin_half), 90.0 + max_turn_deg / 2.0
 
 
 def circle_excess_m(position_m: ArrayLike, heading_deg: ArrayLike, step_m: float, max_turn_deg: float,
@@ -37,13 +37,13 @@ def circle_excess_m(position_m: ArrayLike, heading_deg: ArrayLike, step_m: float
     """How far the turn circle of each side pokes out of the square: shape ``(..., 2)`` (left, right),
     0 where that circle lies inside (the state is viable when either is 0)."""
     p = np.asarray(position_m, dtype=float)
-    h = np.radians(np.asarray(heading_deg, dtype=float))
+    h = np.asarray(heading_deg, dtype=float)
     radius, offset = turn_circle(step_m, max_turn_deg)
     out = []
     for sign in (1.0, -1.0):
-        a = h + sign * math.radians(offset)
-        cx = p[..., 0] + radius * np.cos(a)
-        cy = p[..., 1] + radius * np.sin(a)
+        cos, sin = numerics.cos_sin_deg(h + sign * offset)
+        cx = p[..., 0] + radius * cos
+        cy = p[..., 1] + radius * sin
         out.append(np.maximum(np.abs(cx) + radius - half_width_m, 0.0)
                    + np.maximum(np.abs(cy) + radius - half_width_m, 0.0))
     return np.stack(out, axis=-1)

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import airspace, geometry
+from . import airspace, geometry, numerics
 from .kernel_numpy import MOVING, ROBUST, STATIC, _interp_rows
 from .models import THREAT_MODELS, EnemyTurnRule, deviation_tables
 from .options import KERNELS, PlanOptions
@@ -138,6 +138,8 @@ class ControlsProblem:
             self.start[0], self.start[1], math.radians(self.heading_deg), leg, self.step_s, self.hold_steps,
             self.half_width_m, self.circle_radius_m, math.radians(offset_deg), *self.end_target_m,
             *self.target_velocity_m_s, self.range_m, self.speed_m_s, float(self.threat_mode), cap,
+            # cosines and sines for the kernel, whose libm calls would follow the CPU
+            *numerics.cos_sin_deg(self.heading_deg), *numerics.cos_sin_deg(offset_deg),
         ])
         self.tail_cap_s = cap
         self.risk = risk
@@ -224,10 +226,9 @@ def positions(Y: NDArray[np.float64], p: ControlsProblem) -> tuple[NDArray[np.fl
         turns = np.concatenate([turns, np.zeros((len(Y), extra))], axis=1)
     psi = math.radians(p.heading_deg) + np.cumsum(np.radians(turns), axis=1)
     leg = p.speed_m_s * p.step_s
-    x = np.concatenate([np.full((len(Y), 1), p.start[0]), p.start[0] + np.cumsum(leg * np.cos(psi), axis=1)],
-                       axis=1)
-    y = np.concatenate([np.full((len(Y), 1), p.start[1]), p.start[1] + np.cumsum(leg * np.sin(psi), axis=1)],
-                       axis=1)
+    cos, sin = numerics.cos_sin(psi)
+    x = np.concatenate([np.full((len(Y), 1), p.start[0]), p.start[0] + np.cumsum(leg * cos, axis=1)], axis=1)
+    y = np.concatenate([np.full((len(Y), 1), p.start[1]), p.start[1] + np.cumsum(leg * sin, axis=1)], axis=1)
     return x, y
 
 
@@ -278,7 +279,7 @@ def intercept(dx: NDArray, dy: NDArray, u: NDArray[np.float64], speed: float,
     """Smallest ``tau >= 0`` with ``|d + u tau| = v tau + R`` (UAV0 flying straight from a point ``d``
     behind a target moving at ``u`` has it within ``R``), ``inf`` where there is none; vectorised."""
     c = dx * dx + dy * dy - reach * reach
-    a = float(u @ u) - speed * speed
+    a = numerics.dot2(u, u) - speed * speed
     b = 2.0 * (dx * u[0] + dy * u[1]) - 2.0 * speed * reach
     if abs(a) < 1e-12:
         best = np.where(b < 0.0, -c / np.where(b < 0.0, b, -1.0), np.inf)

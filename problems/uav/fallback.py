@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import airspace, kernel_numpy, models, risk
+from . import airspace, kernel_numpy, models, numerics, risk
 from .guidance import point_at
 
 
@@ -40,8 +40,8 @@ def evasive_manoeuvres(position_m: NDArray[np.float64], heading_deg: float, spee
             if held == 0 and side == "right":
                 continue
             name = "straight" if held == 0 else f"{side}_{held * max_turn_deg:g}"
-            headings = np.radians(heading_deg + sign * max_turn_deg * np.minimum(k, held))
-            legs = speed_m_s * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+            cos, sin = numerics.cos_sin_deg(heading_deg + sign * max_turn_deg * np.minimum(k, held))
+            legs = speed_m_s * np.stack([cos, sin], axis=-1)
             out[name] = np.vstack([position_m, position_m + np.cumsum(legs, axis=0)])
     return out
 
@@ -67,7 +67,7 @@ def airspace_violation(paths_m: list[NDArray[np.float64]], speed_m_s: float, hor
         arcs = _window(path, speed_m_s, horizon_s)
         pts = np.stack([point_at(path, float(a)) for a in arcs])
         end = pts[-1] - point_at(path, float(arcs[-1]) - 1.0)
-        heading = math.degrees(math.atan2(end[1], end[0]))
+        heading = math.degrees(numerics.atan2(float(end[1]), float(end[0])))
         excess = airspace.circle_excess_m(pts[-1], heading, leg, max_turn_deg, half_width_m).min()
         excess = 0.0 if excess <= airspace.VIABLE_TOLERANCE_M else float(excess)
         out[k] = (models.outside_distance_m(pts, half_width_m).sum() + excess) / half_width_m
@@ -164,7 +164,8 @@ def escape(problem: Any, plan_m: NDArray[np.float64], position_m: NDArray[np.flo
     there = point_at(plan_m, arc)
     before = point_at(plan_m, max(arc - 1.0, 0.0))
     direction = there - before
-    heading = math.degrees(math.atan2(direction[1], direction[0])) if np.any(direction) else heading_deg
+    heading = (math.degrees(numerics.atan2(float(direction[1]), float(direction[0]))) if np.any(direction)
+               else heading_deg)
     head = np.vstack([plan_m[cum < arc], there])
     turns = evasive_manoeuvres(there, heading, speed_m_s, max_turn_deg, horizon_s)
     escapes = [plan_m] + [np.vstack([head, m[1:]]) for m in turns.values()]

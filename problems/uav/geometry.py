@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import numerics
+
 
 def wrap_deg(angle_deg: ArrayLike) -> NDArray[np.float64]:
     """Wrap angles to [-180, 180) degrees."""
@@ -20,20 +22,20 @@ def frame_angle_rad(start: ArrayLike, target: ArrayLike) -> float:
     """Angle of ST against the world x axis, in radians (atan2, so every quadrant is right)."""
     s = np.asarray(start, dtype=float)
     t = np.asarray(target, dtype=float)
-    return float(np.arctan2(t[1] - s[1], t[0] - s[0]))
+    return numerics.atan2(float(t[1] - s[1]), float(t[0] - s[0]))
 
 
 def to_frame(points: ArrayLike, start: ArrayLike, theta_rad: float) -> NDArray[np.float64]:
     """World points ``(..., 2)`` to plan-frame points ``(..., 2)``."""
     p = np.asarray(points, dtype=float) - np.asarray(start, dtype=float)
-    c, s = np.cos(theta_rad), np.sin(theta_rad)
+    c, s = numerics.cos_sin(theta_rad)
     return np.stack([c * p[..., 0] + s * p[..., 1], -s * p[..., 0] + c * p[..., 1]], axis=-1)
 
 
 def to_world(points: ArrayLike, start: ArrayLike, theta_rad: float) -> NDArray[np.float64]:
     """Plan-frame points ``(..., 2)`` to world points ``(..., 2)``; the inverse of :func:`to_frame`."""
     p = np.asarray(points, dtype=float)
-    c, s = np.cos(theta_rad), np.sin(theta_rad)
+    c, s = numerics.cos_sin(theta_rad)
     x = c * p[..., 0] - s * p[..., 1]
     y = s * p[..., 0] + c * p[..., 1]
     return np.stack([x, y], axis=-1) + np.asarray(start, dtype=float)
@@ -50,8 +52,9 @@ def station_box(
     """
     s = np.asarray(start, dtype=float)
     xk = np.asarray(stations_m, dtype=float)
-    e = np.array([np.cos(theta_rad), np.sin(theta_rad)])
-    n = np.array([-np.sin(theta_rad), np.cos(theta_rad)])
+    cos, sin = numerics.cos_sin(theta_rad)
+    e = np.array([cos, sin])
+    n = np.array([-sin, cos])
     lower = np.full(xk.shape, -np.inf)
     upper = np.full(xk.shape, np.inf)
     for c in range(2):
@@ -89,7 +92,7 @@ def segment_headings_deg(waypoints: ArrayLike) -> NDArray[np.float64]:
     """Track angle of each segment of polylines ``(..., K, 2)``, counter-clockwise from +x, degrees."""
     w = np.asarray(waypoints, dtype=float)
     d = np.diff(w, axis=-2)
-    return np.degrees(np.arctan2(d[..., 1], d[..., 0]))
+    return np.degrees(numerics.atan2(d[..., 1], d[..., 0]))
 
 
 def turn_angles_deg(waypoints: ArrayLike) -> NDArray[np.float64]:

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import numerics
 from .airspace import VIABLE_TOLERANCE_M, circle_excess_m
 from .geometry import point_segment_distance, wrap_deg
 
@@ -66,7 +67,7 @@ def project(path_m: NDArray[np.float64], point_m: NDArray[np.float64], from_arc_
             continue
         a, b = path_m[k], path_m[k + 1]
         ab = b - a
-        t = float(np.clip((point_m - a) @ ab / (ab @ ab), 0.0, 1.0))
+        t = float(np.clip(numerics.dot2(point_m - a, ab) / numerics.dot2(ab, ab), 0.0, 1.0))
         arc = float(np.clip(cum[k] + t * (cum[k + 1] - cum[k]), lo, hi))
         q = a + ab * (arc - cum[k]) / (cum[k + 1] - cum[k])
         d = float(np.hypot(*(point_m - q)))
@@ -110,7 +111,7 @@ class PursuitGuidance:
         if float(np.hypot(*offset)) < 1e-9:
             wanted = heading_deg
         else:
-            wanted = math.degrees(math.atan2(offset[1], offset[0]))
+            wanted = math.degrees(numerics.atan2(float(offset[1]), float(offset[0])))
         turn = float(np.clip(wrap_deg(wanted - heading_deg), -self.max_turn_deg, self.max_turn_deg))
         kept = False
         if self.half_width_m is not None:
@@ -124,8 +125,8 @@ class PursuitGuidance:
         options = [turn_deg, self.max_turn_deg, -self.max_turn_deg]
         excess = []
         for t in options:
-            h = math.radians(heading_deg + t)
-            end = np.asarray(position_m, dtype=float) + step_m * np.array([math.cos(h), math.sin(h)])
+            unit = np.array(numerics.cos_sin_deg(heading_deg + t))
+            end = np.asarray(position_m, dtype=float) + step_m * unit
             excess.append(float(circle_excess_m(end, heading_deg + t, step_m, self.max_turn_deg,
                                                 self.half_width_m).min()))
         if excess[0] <= VIABLE_TOLERANCE_M:

@@ -12,9 +12,9 @@ threat model. What makes it fast:
 - ``cache=True``: the compiled code is kept on disk, so only the first run on a machine compiles.
 
 Compiled, like every numba function of the package, for the baseline CPU that :mod:`.numerics` pins
-before anything compiles: the same machine code, hence the same bits, on every CPU (but for the heading
-kernel's cosine and sine of the start heading, which call libm: docs/reproducibility.md), and cache
-entries that any machine can load (numba keys them by target). ``contract`` in the fast-math flags is inert
+before anything compiles: the same machine code, hence the same bits, on every CPU (the start heading's
+cosine and sine come from :mod:`.numerics`, not libm), and cache entries that any machine can load
+(numba keys them by target). ``contract`` in the fast-math flags is inert
 there (the baseline has no FMA); it matters only when ``METAOPT_NUMBA_CPU=host`` lifts the pin.
 
 The literal cost reuses the clamped threat term: it is finite only where every constrained d > r, and the
@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from . import numerics
 from .kernel_numpy import EQUAL_STEP, RISK, ROBUST, STATIC, CostParams
 
 _RAD_TO_DEG = 180.0 / math.pi
@@ -40,7 +41,8 @@ _FASTMATH = {"contract", "arcp", "nsz"}  # no nnan/ninf: the literal cost is +in
 
 # Slots of the packed parameter array (see prepare()).
 (_ENC, _MODE, _DX, _END_X, _STEP, _PSI0, _SPEED, _SX, _SY, _COS, _SIN, _HALF, _START_OFF, _CHECK_START,
- _MAX_TURN, _MIN_SEG, _W_TURN, _W_LEN, _W_THREAT, _TURN_SCALE, _LEN_SCALE, _FLOOR) = range(22)
+ _MAX_TURN, _MIN_SEG, _W_TURN, _W_LEN, _W_THREAT, _TURN_SCALE, _LEN_SCALE, _FLOOR,
+ _COS_PSI0, _SIN_PSI0) = range(24)
 
 
 @njit(inline="always", fastmath=_FASTMATH)
@@ -244,8 +246,8 @@ def _cost_heading(Y, threats, vel, dev, prm, out):  # pragma: no cover - compile
     cos_psi, sin_psi, zero = work[7], work[8], work[9]
     zero[:] = 0.0
     psi[:] = prm[_PSI0]
-    cos_psi[:] = math.cos(prm[_PSI0])
-    sin_psi[:] = math.sin(prm[_PSI0])
+    cos_psi[:] = prm[_COS_PSI0]  # computed in prepare(): libm's cos differs by CPU
+    sin_psi[:] = prm[_SIN_PSI0]
     xa[:] = 0.0
     ya[:] = 0.0
     ta[:] = 0.0
@@ -303,7 +305,7 @@ def prepare(p: CostParams) -> tuple[NDArray[np.float64], ...]:
         p.encoding, p.threat_mode, p.seg_dx_m, p.end_x_m, p.step_m, p.start_heading_rad, p.uav_speed_m_s,
         *p.frame, p.half_width_m, p.start_offset_deg, float(p.check_start_heading), p.max_turn_deg,
         p.min_segment_m, p.weight_turn, p.weight_length, p.weight_threat, p.turn_scale, p.length_scale,
-        p.distance_floor_m,
+        p.distance_floor_m, *numerics.cos_sin(p.start_heading_rad),
     ], dtype=np.float64)
     dev = p.deviation
     if dev.ndim != 2 or dev.shape[1] < 2:

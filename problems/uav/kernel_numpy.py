@@ -25,6 +25,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from . import numerics
+
 EQUAL_STEP, HEADING = 0, 1
 STATIC, MOVING, ROBUST = 0, 1, 2
 RISK = 3  # predicted distances in the objective; the threat constraint is the risk check's
@@ -77,8 +79,9 @@ def path_points(Y: NDArray[np.float64], p: CostParams) -> tuple[NDArray[np.float
         x = np.concatenate([zeros, np.broadcast_to(p.seg_dx_m * np.arange(1, m + 1), (n, m)), end], axis=1)
         return x, np.concatenate([zeros, Y, zeros], axis=1)
     psi = p.start_heading_rad + np.cumsum(np.radians(Y), axis=1)
-    x = np.concatenate([zeros, np.cumsum(p.step_m * np.cos(psi), axis=1), end], axis=1)
-    y = np.concatenate([zeros, np.cumsum(p.step_m * np.sin(psi), axis=1), zeros], axis=1)
+    cos, sin = numerics.cos_sin(psi)
+    x = np.concatenate([zeros, np.cumsum(p.step_m * cos, axis=1), end], axis=1)
+    y = np.concatenate([zeros, np.cumsum(p.step_m * sin, axis=1), zeros], axis=1)
     return x, y
 
 
@@ -97,7 +100,7 @@ def evaluate_numpy(
     dy = np.diff(y, axis=1)
     seg_len2 = dx * dx + dy * dy
     seg_len = np.sqrt(seg_len2)
-    heading_deg = np.degrees(np.arctan2(dy, dx))
+    heading_deg = np.degrees(numerics.atan2(dy, dx))
     violation = np.zeros(n)
     if p.encoding == EQUAL_STEP:
         # Every segment moves forward along x', so headings lie in (-90, 90) degrees and their

@@ -25,7 +25,7 @@ from .kernel_numpy import GROUP, PRUNE_TOLERANCE_M, ROBUST
 
 # Slots of the controls kernel's packed parameters (see controls.ControlsProblem).
 (_X0, _Y0, _PSI0, _LEG, _STEP_S, _HOLD, _HALF, _CIRCLE_R, _CIRCLE_OFF, _TX, _TY, _TVX, _TVY, _RANGE,
- _SPEED, _MODE, _TAIL_CAP) = range(17)
+ _SPEED, _MODE, _TAIL_CAP, _COS_PSI0, _SIN_PSI0, _COS_OFF, _SIN_OFF) = range(21)
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
@@ -201,8 +201,8 @@ def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pr
     half = prm[_HALF]
     inv_half = 1.0 / half
     rc = prm[_CIRCLE_R]
-    co = math.cos(prm[_CIRCLE_OFF])
-    so = math.sin(prm[_CIRCLE_OFF])
+    co = prm[_COS_OFF]  # computed by the caller: libm's cos and sin differ by CPU
+    so = prm[_SIN_OFF]
     tx, ty, tvx, tvy = prm[_TX], prm[_TY], prm[_TVX], prm[_TVY]  # unfolded, at the plan's end
     reach = prm[_RANGE]
     reach2 = reach * reach
@@ -213,8 +213,8 @@ def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pr
     c, s, x, y, xa, ya, cu, su, viol, found, counted = (work[0], work[1], work[2], work[3], work[4],
                                                         work[5], work[6], work[7], work[8], work[9],
                                                         work[10])
-    c[:] = math.cos(prm[_PSI0])
-    s[:] = math.sin(prm[_PSI0])
+    c[:] = prm[_COS_PSI0]
+    s[:] = prm[_SIN_PSI0]
     x[:] = prm[_X0]
     y[:] = prm[_Y0]
     viol[:] = 0.0

@@ -17,7 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from . import airspace, audit, fallback, models, risk
+from . import airspace, audit, fallback, models, numerics, risk
 from .controls import ControlsProblem
 from .geometry import wrap_deg
 from .guidance import PursuitGuidance, distance_to_path
@@ -117,13 +117,7 @@ class UavOnlinePathProblem:
         """Positions (m) and velocities (m/s) at t = 0, rows in :attr:`Scenario.aircraft` order."""
         ac = self.scenario.aircraft
         pos = np.array([[a.x_m, a.y_m] for a in ac])
-        vel = np.array(
-            [
-                [a.speed_m_s * math.cos(math.radians(a.heading_deg)),
-                 a.speed_m_s * math.sin(math.radians(a.heading_deg))]
-                for a in ac
-            ]
-        )
+        vel = np.array([a.speed_m_s * np.array(numerics.cos_sin_deg(a.heading_deg)) for a in ac])
         return pos, vel
 
     def aim(self, positions_m: NDArray[np.float64],
@@ -165,7 +159,8 @@ class UavOnlinePathProblem:
         pm = self.planning
         model = threat_model or pm.threat_model
         if uav_heading_deg is None:
-            uav_heading_deg = math.degrees(math.atan2(velocities_m_s[0, 1], velocities_m_s[0, 0]))
+            uav_heading_deg = math.degrees(numerics.atan2(float(velocities_m_s[0, 1]),
+                                                          float(velocities_m_s[0, 0])))
         # A plan starts inside the airspace (the guidance keeps UAV0 there); the clip only guards
         # against rounding at a wall.
         start = np.clip(positions_m[0], -sc.half_width_m, sc.half_width_m)
@@ -392,9 +387,9 @@ class _Flight:
             change = self.enemy_rng.uniform(-sc.max_yaw_change_deg, sc.max_yaw_change_deg,
                                             len(self.names) - 1)
             self.heading[1:] = self.heading[1:] + change
-            rad = np.radians(self.heading[1:])
-            self.vel[1:, 0] = self.speeds[1:] * np.cos(rad)
-            self.vel[1:, 1] = self.speeds[1:] * np.sin(rad)
+            cos, sin = numerics.cos_sin_deg(self.heading[1:])
+            self.vel[1:, 0] = self.speeds[1:] * cos
+            self.vel[1:, 1] = self.speeds[1:] * sin
 
     def fly(self) -> Track:
         """UAV0 flies one step: the guidance's heading, straight, at its speed."""
@@ -408,8 +403,7 @@ class _Flight:
         self.outside_s += airspace.seconds_outside(track.points_m[0], track.points_m[-1], self.dt,
                                                    self.sc.half_width_m)
         self.heading[0] = cmd.heading_deg
-        self.vel[0] = self.speeds[0] * np.array([math.cos(math.radians(cmd.heading_deg)),
-                                                 math.sin(math.radians(cmd.heading_deg))])
+        self.vel[0] = self.speeds[0] * np.array(numerics.cos_sin_deg(cmd.heading_deg))
         self.progress_m = cmd.progress_m
         self.flown_length += step_m
         return track
@@ -420,7 +414,7 @@ class _Flight:
         for i in range(1, len(self.names)):
             track, self.vel[i] = move_reflecting(self.pos[i], self.vel[i], self.dt, self.sc.half_width_m)
             self.pos[i] = track.points_m[-1]
-            self.heading[i] = math.degrees(math.atan2(self.vel[i, 1], self.vel[i, 0]))
+            self.heading[i] = math.degrees(numerics.atan2(float(self.vel[i, 1]), float(self.vel[i, 0])))
             tracks.append(track)
         self.step += 1
         return tracks
@@ -433,7 +427,7 @@ class _Flight:
         for i in range(1, len(self.names)):
             track, self.vel[i] = move_reflecting(self.pos[i], self.vel[i], self.dt, self.sc.half_width_m)
             new_pos[i] = track.points_m[-1]
-            self.heading[i] = math.degrees(math.atan2(self.vel[i, 1], self.vel[i, 0]))
+            self.heading[i] = math.degrees(numerics.atan2(float(self.vel[i, 1]), float(self.vel[i, 0])))
             if i >= 2:
                 r = self.radii[i - 2]
                 d, c = closest_approach(uav_track, track, r)

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import numerics
+
 THREAT_MODELS = ("static", "predicted", "robust", "risk")
 TARGET_MODELS = ("current", "predicted")
 ENCODINGS = ("equal_step", "heading", "controls")
@@ -71,7 +73,7 @@ def turn_deviation_table(speed_m_s: float, rule: EnemyTurnRule, duration_s: floa
     k = 1
     while t_turn < times[-1]:
         angle = math.radians(min(k * rule.max_yaw_change_deg, 180.0))
-        slope = 2.0 * speed_m_s * math.sin(angle / 2.0)
+        slope = 2.0 * speed_m_s * numerics.cos_sin(angle / 2.0)[1]
         dev += slope * np.clip(times - t_turn, 0.0, rule.turn_interval_s)
         t_turn += rule.turn_interval_s
         k += 1
@@ -153,9 +155,9 @@ def aim_point(
     if float(np.hypot(*d)) <= reach_m:
         return t.copy(), 0.0
     # |d + u tau|^2 = (v tau + R)^2  ->  a tau^2 + b tau + c = 0
-    a = float(u @ u) - uav_speed_m_s**2
-    b = 2.0 * float(d @ u) - 2.0 * uav_speed_m_s * reach_m
-    c = float(d @ d) - reach_m**2
+    a = numerics.dot2(u, u) - uav_speed_m_s**2
+    b = 2.0 * numerics.dot2(d, u) - 2.0 * uav_speed_m_s * reach_m
+    c = numerics.dot2(d, d) - reach_m**2
     roots: list[float] = []
     if abs(a) < 1e-12:
         if b < 0.0:

@@ -20,7 +20,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import geometry, kernel_numpy
+from . import geometry, kernel_numpy, numerics
 from .kernel_numpy import CostParams
 from .models import THREAT_MODELS, EnemyTurnRule, deviation_tables
 from .options import KERNELS, PlanOptions
@@ -194,7 +194,7 @@ class PlanProblem:
         threats_frame = np.empty_like(t)
         threats_frame[:, :2] = geometry.to_frame(t[:, :2], self.start, self.theta_rad)
         threats_frame[:, 2] = t[:, 2]
-        c, s = math.cos(self.theta_rad), math.sin(self.theta_rad)
+        c, s = numerics.cos_sin(self.theta_rad)
         vel_frame = np.stack([c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1]], axis=-1)
         self.cost_params = CostParams(
             encoding=kernel_numpy.EQUAL_STEP if self.encoding == "equal_step" else kernel_numpy.HEADING,

@@ -43,7 +43,7 @@ from types import ModuleType
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import geometry
+from . import geometry, numerics
 from .kernel_numpy import GROUP, PRUNE_TOLERANCE_M
 from .models import EnemyTurnRule
 
@@ -126,11 +126,12 @@ def sample_threats(positions_m: ArrayLike, velocities_m_s: ArrayLike, radii_m: A
     ends = np.concatenate([turn_times, [np.inf]])
     flown = np.clip(times[:, None] - starts[None, :], 0.0, ends - starts)  # (cells + 1, legs)
     speed = np.hypot(vel[:, 0], vel[:, 1])
-    heading = np.arctan2(vel[:, 1], vel[:, 0])
+    heading = numerics.atan2(vel[:, 1], vel[:, 0])
     legs = heading[:, None, None] + np.radians(np.concatenate(
         [np.zeros((len(pos), n_samples, 1)), np.cumsum(draws, axis=2)], axis=2))  # (J, S, legs)
-    x = pos[:, 0, None, None] + speed[:, None, None] * np.einsum("gl,jsl->jgs", flown, np.cos(legs))
-    y = pos[:, 1, None, None] + speed[:, None, None] * np.einsum("gl,jsl->jgs", flown, np.sin(legs))
+    cos, sin = numerics.cos_sin(legs)
+    x = pos[:, 0, None, None] + speed[:, None, None] * np.einsum("gl,jsl->jgs", flown, cos)
+    y = pos[:, 1, None, None] + speed[:, None, None] * np.einsum("gl,jsl->jgs", flown, sin)
     x, y = fold(x, rule.half_width_m), fold(y, rule.half_width_m)
     if draws.shape[2]:
         for j in range(len(pos)):

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import numerics
+
 
 @dataclass(frozen=True)
 class Track:
@@ -75,9 +77,8 @@ def fly_straight(
     position_m: NDArray[np.float64], heading_deg: float, speed_m_s: float, duration_s: float
 ) -> Track:
     """Straight flight at constant heading and speed for ``duration_s`` (UAV0 within one time step)."""
-    rad = math.radians(heading_deg)
     start = np.asarray(position_m, dtype=float)
-    end = start + speed_m_s * duration_s * np.array([math.cos(rad), math.sin(rad)])
+    end = start + speed_m_s * duration_s * np.array(numerics.cos_sin_deg(heading_deg))
     return Track(np.array([0.0, duration_s]), np.stack([start, end]))
 
 
@@ -96,17 +97,17 @@ def closest_approach(a: Track, b: Track, radius_m: float) -> tuple[float, float 
         length = times[k + 1] - times[k]
         r0 = rel[k]
         w = (rel[k + 1] - r0) / length if length > 0.0 else np.zeros(2)
-        ww = float(w @ w)
-        tau = 0.0 if ww == 0.0 else min(max(-float(r0 @ w) / ww, 0.0), length)
+        ww = numerics.dot2(w, w)
+        tau = 0.0 if ww == 0.0 else min(max(-numerics.dot2(r0, w) / ww, 0.0), length)
         d = float(np.hypot(*(r0 + w * tau)))
         best = min(best, d, float(np.hypot(*rel[k + 1])))
         if contact is None:
-            rr = float(r0 @ r0)
+            rr = numerics.dot2(r0, r0)
             if rr <= radius_m * radius_m:
                 contact = float(times[k])
             elif d <= radius_m:
                 # first root of |r0 + w t|^2 = R^2 on [0, tau]
-                bq = float(r0 @ w)
+                bq = numerics.dot2(r0, w)
                 disc = max(bq * bq - ww * (rr - radius_m * radius_m), 0.0)
                 contact = float(times[k] + (-bq - math.sqrt(disc)) / ww)
     return best, contact
