@@ -16,13 +16,13 @@ measurements). Three layers pick their code by the CPU they run on:
 - glibc's libm selects FMA variants of ``sin``, ``cos``, ``atan2``, ``exp``, ``log``, ``pow`` on CPUs
   with FMA (numpy's float64 ``sin`` and ``cos`` and Python's :mod:`math` call it).
 
-The pin covers the machine code numba generates, which includes ``math.sqrt``, ``math.floor`` and
-``abs`` (single IEEE 754 instructions); it does not cover ``math.sin``, ``math.cos``, ``math.atan2``,
-``math.exp`` and the like inside a numba function, which compile to calls into libm (the third layer), so
-compiled code on a mission's path takes such values from its caller instead. For everything else there are
-the deterministic functions of :mod:`metaopt.problems.numerics` (:func:`cos_sin`, :func:`cos_sin_deg`,
-:func:`atan2`, :func:`dot2`), re-exported here: a path that decides a mission calls them instead of
-numpy's or libm's and gets the same bits on every CPU.
+The pin covers the machine code numba generates. Inside it ``math.sqrt`` (correctly rounded by IEEE
+754), ``math.floor`` and ``abs`` (exact) give the same bits whatever code computes them; ``math.sin``,
+``math.cos``, ``math.atan2``, ``math.exp`` and the like compile to calls into libm (the third layer),
+which the pin does not cover, so compiled code on a mission's path takes such values from its caller.
+For everything else there are the deterministic functions of :mod:`metaopt.problems.numerics`
+(:func:`cos_sin`, :func:`cos_sin_deg`, :func:`atan2`, :func:`dot2`), re-exported here: a path that
+decides a mission calls them instead of numpy's or libm's and gets the same bits on every CPU.
 
 :func:`numeric_settings` reports what is in force, for a run's result.json. ``METAOPT_NUMBA_CPU=host``
 in the environment (read at import) leaves numba's target alone, for speed over reproducibility.
