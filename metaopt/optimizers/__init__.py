@@ -1,3 +1,3 @@
 """Built-in optimizers; importing this package registers them."""
 
-from metaopt.optimizers import cmaes, de, ga, iwpa, nevergrad_opt, pso, wpa  # noqa: F401
+from metaopt.optimizers import cmaes, de, ga, iwpa, lattice, nevergrad_opt, pso, wpa  # noqa: F401
