@@ -6,12 +6,16 @@ the same objective and the same evaluation count (every point goes through the s
 :class:`~metaopt.core.Evaluator` and is ranked by the shared :class:`~metaopt.constraints.Ranking`)?
 
 Why a lattice. In the UAV's ``controls`` encoding (docs/problem.md section 10) a plan is a few turn-rate
-commands, each bounded by the aircraft's turn limit. Shortest-time paths of a vehicle at constant speed
-with a bounded turn rate are, by Dubins' result, concatenations of arcs flown at the full turn rate and
-straight segments. The three values {-max, 0, +max} per command therefore already contain a
-discretised family of such paths (each command a hard left, straight or hard right), and a lattice with
-more points per coordinate contains that family and more (an odd count keeps the zero). On a general box
-problem the lattice is simply a uniform grid, and it is only as good as its spacing.
+commands, each held for a fixed time and bounded by the aircraft's turn limit. Dubins showed that the
+shortest paths of a vehicle at constant speed with a bounded turn rate, between two poses, are made of
+arcs flown at the full turn rate and straight segments only. The three values {-max, 0, +max} per command
+therefore hold a discretised family of such paths (each command a hard left, straight or hard right), and
+a lattice with more points per coordinate holds that family and more (an odd count keeps the zero). The
+family is coarse: each arc turns by a whole multiple of one command's full turn (60 degrees for 30 degrees
+a second held 2 s), where the best path may need a partial one, and the target moves, so Dubins' result
+is a motivation, not a guarantee. The refinement is there for what lies between the lattice points, and
+the result is only as good as the lattice and the refinement: a metaheuristic can beat it on a plan. On
+a general box problem the lattice is simply a uniform grid.
 
 The steps, top to bottom:
 
