@@ -79,7 +79,8 @@ Not reproducible bit for bit: NGOpt with ``num_workers=1`` at many settings (it 
 that nevergrad runs in a background thread, and that thread and the main one both draw from numpy's
 global state in an order that depends on thread timing; seen on the t = 0 plan at 3 000 evaluations
 and on a 3-dimensional problem at 400). With the default ``num_workers=10`` NGOpt picks batch methods and
-the runs tested are reproducible; the contract test (tests/test_contract.py) holds the default to it.
+the runs tested are reproducible; the contract test (tests/metaopt/optimizers/test_contract.py) holds the
+default to it.
 """
 
 from __future__ import annotations

@@ -8,16 +8,15 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("cocoex")
+from repo_paths import ROOT
+
 from metaopt import coco  # noqa: E402
 from metaopt.coco_run import Arm, run_seed  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _cli(args, cwd=ROOT):

@@ -9,10 +9,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from repo_paths import ROOT
 
 from metaopt import docblocks as db
-
-ROOT = Path(__file__).resolve().parents[1]
 
 PAGE = """# Title
 

@@ -1,13 +1,14 @@
 """metaopt.run_files (the run files' one owner: a writer and a reader for each) and metaopt.run_figures
 (a run's figures, drawn from those files): round trips at full precision, readers that accept newer and
-older files, the series the figures draw checked by hand, and the app writing then drawing."""
+older files, the series the figures draw checked by hand, and the app writing then drawing; then the
+readers given malformed tables."""
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,6 +16,7 @@ import pytest
 from metaopt.problems.uav import MissionResult, PlanRecord, Scenario
 from metaopt.problems.uav.scenario import Aircraft
 from PIL import Image
+from repo_paths import ROOT
 
 from metaopt import run_files
 from metaopt.core import History
@@ -197,7 +199,35 @@ def test_the_app_writes_its_files_then_draws_from_them(tmp_path):
 def test_docs_list_the_declared_columns():
     from metaopt import docblocks
 
-    page = Path(__file__).resolve().parents[1] / "docs" / "files.md"
+    page = ROOT / "docs" / "files.md"
     for fmt in (mission_files.TRAJECTORY, mission_files.PLANS, run_files.CONVERGENCE):
         block = docblocks.read_block(page, f"columns:{fmt.file_name}")
         assert block.strip() == fmt.describe(), fmt.file_name
+
+
+# --- faults: the readers given malformed tables -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("t,aircraft,x,y,heading_deg\n0,uav0,1,2\n", "line 2 has 4 cells"),
+    ("t,aircraft,x,y\n0,uav0,1,2\n", "misses column(s) heading_deg"),
+    ("t,aircraft,x,y,heading_deg\n0,uav0,1,2,1e999x\n", "'1e999x' is not a number"),
+    ('t,aircraft,x,y,heading_deg\n0,"uav0,1,2,3\n', "line 2 has 2 cells"),  # an unclosed quote
+])
+def test_read_table_names_the_line_and_column(tmp_path, text, needle):
+    p = tmp_path / "trajectory.csv"
+    p.write_text(text)
+    with pytest.raises(run_files.RunFileError) as e:
+        mission_files.read_trajectory(p)
+    assert str(e.value).startswith(str(p)) and needle in str(e.value)
+
+
+def test_read_table_keeps_values_exactly(tmp_path):
+    p = tmp_path / "convergence.csv"
+    buf = io.StringIO()
+    csv.writer(buf).writerows([["iteration", "evaluations", "best_objective", "best_violation", "new"],
+                               [0, 10, repr(0.1 + 0.2), "inf", ""], [1, 20.0, "-inf", "0", "7"]])
+    p.write_text(buf.getvalue())
+    df = run_files.read_table(p, run_files.CONVERGENCE)
+    assert df["best_objective"].tolist() == [0.1 + 0.2, -math.inf] and df["evaluations"].tolist() == [10, 20]
+    assert df["best_violation"].tolist() == [math.inf, 0.0] and df["new"].isna().tolist() == [True, False]

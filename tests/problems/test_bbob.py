@@ -6,18 +6,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repo_paths import ROOT
 
 import metaopt
 from metaopt import Budget
 
 cocoex = pytest.importorskip("cocoex")
 from metaopt.problems.bbob import DIMENSIONS, FUNCTION_NAMES, BbobFunction  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_identity_box_and_name():

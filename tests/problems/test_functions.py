@@ -1,5 +1,5 @@
 """The benchmark functions: textbook values, known optima (also shifted and rotated), instances from
-their seed, the Schwefel continuation, and selection as ``problem=NAME`` through the catalog and Hydra."""
+their seed, the Schwefel continuation, and selection as ``problem=NAME`` through the catalog and Hydra; then bad arguments and batches (one line)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from fault_injection import one_line
 from metaopt.problems.functions import (
     FUNCTIONS,
     SCHWEFEL_C,
@@ -197,3 +198,57 @@ def test_hydra_problem_configs(name):
     assert problem.dim == 4 and problem.shifted and not problem.rotated
     expected = BenchmarkFunction(name, 4, shifted=True, instance_seed=2)
     np.testing.assert_array_equal(problem.optimum_x, expected.optimum_x)
+
+
+# --- faults: bad arguments and batches ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"dim": math.nan}, "dim=nan"),
+    ({"dim": math.inf}, "dim=inf"),
+    ({"dim": "3"}, "dim='3'"),
+    ({"dim": None}, "dim=None"),
+    ({"dim": True}, "dim=True"),
+    ({"dim": -1}, "dim=-1"),
+    ({"dim": [3]}, "dim=[3]"),
+    ({"instance_seed": math.nan}, "instance_seed=nan"),
+    ({"instance_seed": 1.5}, "instance_seed=1.5"),
+    ({"instance_seed": "0"}, "instance_seed='0'"),
+    ({"instance_seed": True}, "instance_seed=True"),
+    ({"shifted": "no"}, "shifted='no'"),
+    ({"shifted": 1}, "shifted=1"),
+    ({"shifted": None}, "shifted=None"),
+    ({"rotated": "yes"}, "rotated='yes'"),
+], ids=repr)
+@pytest.mark.parametrize("name", ["sphere", "schwefel"])
+def test_bad_benchmark_function_arguments(name, kwargs, needle):
+    with pytest.raises(ValueError) as info:
+        BenchmarkFunction(name, **{"dim": 3, **kwargs})
+    one_line(info, needle)
+
+
+@pytest.mark.parametrize("name", [3, None, ["sphere"], "Sphere", ""], ids=repr)
+def test_bad_benchmark_function_name(name):
+    with pytest.raises(ValueError) as info:
+        BenchmarkFunction(name)
+    one_line(info, f"name={name!r}", "sphere")
+
+
+def test_benchmark_function_accepts_numpy_and_integral_values():
+    f = BenchmarkFunction("rosenbrock", np.int64(4), shifted=np.bool_(True), instance_seed=2.0)
+    assert f.dim == 4 and type(f.dim) is int and f.shifted is True and f.instance_seed == 2
+    assert BenchmarkFunction("sphere", 3.0).dim == 3
+
+
+@pytest.mark.parametrize("X", [np.zeros((2, 4)), np.zeros((2, 2)), np.zeros((2, 3, 1)), np.zeros(4)],
+                         ids=["wide", "narrow", "3d", "flat_wrong_length"])
+def test_benchmark_function_refuses_wrong_batches(X):
+    with pytest.raises(ValueError) as info:
+        BenchmarkFunction("ackley", 3).evaluate(X)
+    one_line(info, "shape (N, 3)")
+
+
+def test_benchmark_function_nan_point_gives_nan_in_its_row_only():
+    f = BenchmarkFunction("griewank", 3, rotated=True)
+    out = f.evaluate(np.array([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0], [1.0, 2.0, 3.0]]))
+    assert math.isfinite(out[0]) and math.isnan(out[1]) and math.isfinite(out[2])

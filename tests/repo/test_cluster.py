@@ -20,8 +20,9 @@ import time
 from pathlib import Path
 
 import pytest
+from repo_paths import ROOT
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
+EXAMPLES = ROOT / "docs" / "examples"
 PLUGIN = EXAMPLES / "my_optimizer.py"
 RAY = Path(sys.executable).with_name("ray")
 pytestmark = [

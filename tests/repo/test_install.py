@@ -24,10 +24,9 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
+from repo_paths import ROOT as REPO
 
 pytestmark = pytest.mark.slow  # every test here starts subprocesses
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _venv_python(venv: Path) -> Path:

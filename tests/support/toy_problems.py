@@ -1,8 +1,8 @@
-"""Shared test problems and the one recording proxy used by the optimizer tests.
+"""The shared toy problems of the optimizer tests and the one recording proxy.
 
 Problems follow the structural protocol (``dim``, ``lower``, ``upper``, ``evaluate``), no subclassing.
-Tests that start subprocesses or build a wheel are marked ``slow`` (``pytest -m "not slow"`` skips
-them; plain ``pytest`` runs everything).
+Tests that need the class (a parametrize list, a subclass, a class attribute such as ``Trap.r``) import
+it from here; tests that take a ready instance get it from the fixtures of tests/conftest.py.
 """
 
 from __future__ import annotations
@@ -71,10 +71,12 @@ class Trap:
 
 
 def split(out, n):
-    """``(objective, violation)`` arrays of a problem's output (a plain array: violation 0)."""
+    """``(objective, violation)`` copies of a problem's output (a plain array, or no or a null violation:
+    violation 0)."""
     if hasattr(out, "objective"):
-        return np.asarray(out.objective, float), np.asarray(getattr(out, "violation", np.zeros(n)), float)
-    return np.asarray(out, float), np.zeros(n)
+        v = getattr(out, "violation", None)
+        return np.array(out.objective, dtype=float), (np.zeros(n) if v is None else np.array(v, dtype=float))
+    return np.array(out, dtype=float), np.zeros(n)
 
 
 class RecordingProxy:

@@ -1,5 +1,6 @@
 """``python -m metaopt`` end to end, in subprocesses: the files of a mission run and of a static run,
-one-line user errors that write nothing, multirun sweeps and reproducibility.
+one-line user errors that write nothing, multirun sweeps and reproducibility; then the run folders that
+cannot be written (``cli.writable`` and single runs).
 
 The runs are launched concurrently by module-scoped fixtures (they are independent processes) to keep
 the wall time down."""
@@ -16,6 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from app_configs import run_metaopt as _run
+
+from metaopt.app import cli
 
 pytestmark = pytest.mark.slow  # every test here starts subprocesses
 
@@ -323,3 +327,50 @@ def test_multirun_sweep_with_optimizer_parameter(tmp_path):
     _, results = _sweep_results(sweep)
     assert sorted(r["optimizer"] for r in results) == ["iwpa", "wpa"]
     assert {r["optimizer_params"]["pack_size"] for r in results} == {20}
+
+
+# --- faults: run folders that cannot be written (the probe, then single runs in subprocesses) ---------------
+
+
+def test_writable_probe(tmp_path):
+    (tmp_path / "file").write_text("x")
+    assert cli.writable(tmp_path) is None
+    assert cli.writable(tmp_path / "new" / "deeper") is None
+    assert not (tmp_path / "new").exists()  # nothing is left behind
+    assert "is not a directory" in cli.writable(tmp_path / "file")
+    assert "is not a directory" in cli.writable(tmp_path / "file" / "sub")
+    assert cli.writable(Path("/proc/metaopt_test")) is not None  # no file can be created in /proc
+
+
+RUN_DIR_FAULTS = {
+    "under_a_file": (lambda d: (d / "f").write_text("x"), "f/run", "is not a directory"),
+    "is_a_file": (lambda d: (d / "run").write_text("x"), "run", "is not a directory"),
+    "hydra_is_a_file": (lambda d: ((d / "run").mkdir(), (d / "run" / ".hydra").write_text("x")), "run",
+                        "the run folder"),
+    "log_is_a_directory": (lambda d: (d / "run" / "metaopt.log").mkdir(parents=True), "run", "the run folder"),
+    "result_is_a_directory": (lambda d: (d / "run" / "result.json").mkdir(parents=True), "run",
+                              "cannot write"),
+    "in_proc": (lambda d: None, "/proc/metaopt_run", "cannot be written"),
+}
+
+
+@pytest.fixture(scope="module")
+def run_dir_faults(tmp_path_factory):
+    procs = {}
+    for case, (make, rel, _) in RUN_DIR_FAULTS.items():
+        d = tmp_path_factory.mktemp(case)
+        make(d)
+        target = rel if rel.startswith("/") else str(d / rel)
+        procs[case] = (d, _run(["+optimizer=de", "problem=sphere", "budget.max_evaluations=50",
+                                f"hydra.run.dir={target}"], d))
+    return {k: (d, *p.communicate(timeout=300), p.returncode) for k, (d, p) in procs.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(RUN_DIR_FAULTS))
+def test_an_unwritable_run_folder_is_one_line(run_dir_faults, case):
+    d, out, err, code = run_dir_faults[case]
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("metaopt: error: "), err
+    assert RUN_DIR_FAULTS[case][2] in lines[0] and "Traceback" not in out + err

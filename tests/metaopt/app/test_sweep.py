@@ -1,4 +1,6 @@
-"""Sweeps end to end: progress lines, resume, a failing job, user plugins, launchers, experiments."""
+"""Sweeps end to end: progress lines, resume, a failing job, user plugins, launchers, experiments; then
+their faults: the jobs expanded and checked before launching (metaopt.app.expand), the sweep's log
+(metaopt.app.progress), job and sweep folders that cannot be written."""
 
 from __future__ import annotations
 
@@ -10,6 +12,10 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from app_configs import master as _master
+from app_configs import run_metaopt as _run
+
+from metaopt.app import expand, progress
 
 SMALL = ["budget.max_iterations=1", "optimizer.pack_size=10", "problem.max_time_s=2"]
 
@@ -285,3 +291,115 @@ def test_a_sweeps_figures_are_drawn_on_demand_as_the_job_would_have_drawn_them(t
     with pytest.raises(SystemExit) as info:
         draw.main([str(tmp_path / "empty")])
     assert info.value.code == 2
+
+
+# --- faults: the jobs of a sweep expanded and checked before launching, and the sweep's log -----------------
+
+
+def test_job_overrides_follow_the_basic_sweeper():
+    jobs = expand.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(3)", "problem.max_time_s=2"]))
+    assert len(jobs) == 6 and jobs[0] == ["+optimizer=wpa", "seed=0", "problem.max_time_s=2"]
+    exp = expand.job_overrides(_master(["+experiment=compare", "scenario_seed=0,1"]))
+    assert len(exp) == 12  # 6 optimizers from the experiment's params x the command line's 2 seeds
+    assert expand.sweep_size(_master(["+experiment=compare"])) == 60
+
+
+def test_tuning_sweeps_check_both_ends_of_every_interval():
+    master = _master(["+experiment=tune_de"])
+    jobs = expand.job_overrides(master)
+    assert sorted(j[0] for j in jobs) == ["optimizer.mutation=0.1"] * 2 + ["optimizer.mutation=1.0"] * 2
+    assert expand.sweep_size(master) == 40 * 3  # n_trials x tune.seeds
+
+
+def test_representatives_cover_every_config_and_leave_literal_seeds_to_a_number_check():
+    jobs = expand.job_overrides(_master(["+optimizer=wpa,iwpa", "seed=range(10)", "scenario_seed=0,1"]))
+    reps = expand.representatives(jobs)
+    assert len(jobs) == 40 and len(reps) == 2  # one per config: the seeds are plain integers
+    assert {j[0] for j in reps} == {"+optimizer=wpa", "+optimizer=iwpa"}
+    assert expand.check_literal_seeds(jobs) is None
+    # a seed that is not a plain integer is composed with the others (Hydra then checks its type)
+    odd = [["+optimizer=de", "seed=0"], ["+optimizer=de", "seed=abc"], ["+optimizer=de", "seed=1"]]
+    assert expand.representatives(odd) == odd[:2]
+    bad = expand.check_literal_seeds([["+optimizer=de", "seed=0"], ["+optimizer=de", "scenario_seed=-3"]])
+    assert bad.startswith("scenario_seed=-3: seeds must be integers >= 0") and "\n" not in bad
+
+
+def test_sweep_log_lines_and_an_unwritable_log(tmp_path):
+    assert progress.record_job(tmp_path, 3, "failed", ["+optimizer=de", "seed=1"], "a\tb\nc")
+    (line,) = (tmp_path / progress.SWEEP_LOG).read_text().splitlines()
+    assert line.split("\t")[1:] == ["3", "failed", "+optimizer=de seed=1", "a b c"]
+    assert not progress.record_job(tmp_path / "missing" / "dir", 1, "finished", [], "x")
+
+
+# --- faults: sweep folders that cannot be written, and jobs refused before launching (subprocesses) ---------
+
+
+JOB_DIR_FAULTS = {
+    "job_dir_is_a_file": lambda j: j.write_text("x"),
+    "hydra_is_a_file": lambda j: (j.mkdir(), (j / ".hydra").write_text("x")),
+    "log_is_a_directory": lambda j: (j / "metaopt.log").mkdir(parents=True),
+    "result_is_a_directory": lambda j: (j / "result.json" / "x").mkdir(parents=True),
+    "error_and_result_are_directories": lambda j: ((j / "result.json" / "x").mkdir(parents=True),
+                                                   (j / "error.txt").mkdir()),
+}
+
+
+@pytest.fixture(scope="module")
+def job_dir_faults(tmp_path_factory):
+    procs = {}
+    for case, make in JOB_DIR_FAULTS.items():
+        d = tmp_path_factory.mktemp(case)
+        (d / "sweep").mkdir()
+        make(d / "sweep" / "1")
+        procs[case] = (d, _run(["-m", "+optimizer=de", "problem=sphere", "seed=0,1,2",
+                                "budget.max_evaluations=50", "output.plots=false",
+                                f"hydra.sweep.dir={d / 'sweep'}"], d))
+    return {k: (d, *p.communicate(timeout=300), p.returncode) for k, (d, p) in procs.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(JOB_DIR_FAULTS))
+def test_a_job_folder_that_cannot_be_written_fails_alone(job_dir_faults, case):
+    d, out, err, code = job_dir_faults[case]
+    s = d / "sweep"
+    assert code == 1  # the sweep says a job failed...
+    for ok in ("0", "2"):  # ... and the others ran and kept their results
+        assert (s / ok / "result.json").is_file(), (case, err[-2000:])
+    rows = [ln.split("\t") for ln in (s / "sweep.log").read_text().splitlines()]
+    assert sorted((r[1], r[2]) for r in rows) == [("0", "finished"), ("1", "failed"), ("2", "finished")]
+    reason = next(r[4] for r in rows if r[1] == "1")
+    error_txt = s / "1" / "error.txt"
+    if error_txt.is_file():
+        assert reason.split(";")[0] in error_txt.read_text()
+    else:  # the reason is in the sweep's log, saying why error.txt could not be written
+        assert "error.txt cannot be written" in reason
+    assert "job #1 failed" in err and "finished=2, failed=1, skipped=0" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_an_unwritable_sweep_folder_is_one_line_before_anything_runs(tmp_path):
+    (tmp_path / "f").write_text("x")
+    p = _run(["-m", "+optimizer=de", "problem=sphere", "seed=0,1", f"hydra.sweep.dir={tmp_path / 'f' / 's'}"],
+             tmp_path)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 2 and err.strip().splitlines() == [err.strip()]
+    assert "hydra.sweep.dir=" in err and "is not a directory" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, needle", [
+    (["+optimizer=de", "problem.max_time_s=inf", "seed=0,1"], "problem.max_time_s=inf"),
+    (["+optimizer=de,pso", "optimizer.mutation=5"], "optimizer.mutation=5"),
+    (["+optimizer=de", "problem=sphere", "seed=0,-1"], "seed=-1"),
+    (["+optimizer=de", "budget.evaluations_per_plan=5,-5"], "budget.evaluations_per_plan=-5"),
+    (["optimizer=de", "seed=0,1"], "write +optimizer=de"),
+    (["+optimizer=de", "reference.lower_bound=true", "problem.encoding=equal_step",
+      "problem.threat_model=static,robust"], "robust"),
+])
+def test_a_sweep_checks_every_job_before_launching(tmp_path, args, needle):
+    p = _run(["-m", *args, f"hydra.sweep.dir={tmp_path / 's'}"], tmp_path)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 2, err
+    assert err.strip().splitlines() == [err.strip()] and needle in err
+    assert not (tmp_path / "s").exists()  # nothing written

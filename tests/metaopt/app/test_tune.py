@@ -1,10 +1,12 @@
 """The tuning sweeper (``hydra/sweeper=tune``, metaopt/app/tuner.py): its search space, what it refuses
 before anything runs, and a tuning sweep end to end (several seeds per trial, their mean as the trial's
-value, failed trials counted, a SQLite storage that Optuna and optuna-dashboard read back)."""
+value, failed trials counted, a SQLite storage that Optuna and optuna-dashboard read back); then the
+tuning metrics of finished runs (metaopt.app.tune.metric_value), defined and undefined."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -147,3 +149,44 @@ def test_a_tuning_sweep_end_to_end(tmp_path: Path):
     detail = json.loads(b"".join(app(environ, lambda s, h, *a: status.append(s))))
     assert status[-1] == "200 OK" and len(detail["trials"]) == 6
     assert [t["values"] for t in detail["best_trials"]] == [[study.best_value]]
+
+
+# --- faults: tuning metrics of finished runs ----------------------------------------------------------------
+
+
+MISSION = {"outcome": "shot_down", "terminal_time_s": 27.0, "first_plan": {
+    "objective": 100.0, "paper_cost": 120.0, "feasible": True}}
+
+
+STATIC = {"objective": 4.0, "feasible": True, "optimum_value": 0.0, "paper_cost": 110.0}
+
+
+@pytest.mark.parametrize("summary, metric, bound, expected", [
+    (MISSION, "objective", None, 100.0),
+    (MISSION, "success", None, 0.0),
+    (MISSION, "time_to_success_s", None, math.inf),
+    (MISSION, "t0_gap", 100.0, 0.2),
+    ({**MISSION, "first_plan": {**MISSION["first_plan"], "feasible": False}}, "t0_gap", 100.0, math.inf),
+    (STATIC, "objective", None, 4.0),
+    (STATIC, "gap_to_optimum", None, 4.0),
+    (STATIC, "t0_gap", 100.0, 0.1),
+    ({**STATIC, "objective": None}, "objective", None, math.inf),
+])
+def test_metric_values(summary, metric, bound, expected):
+    from metaopt.app.tune import metric_value
+    from metaopt.registry import task_for
+
+    assert metric_value(summary, metric, task_for(summary), bound) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize("summary, metric, bound", [
+    ({"outcome": "success", "terminal_time_s": 1.0, "first_plan": None}, "objective", None),
+    (MISSION, "t0_gap", None),
+    ({**STATIC, "optimum_value": None}, "gap_to_optimum", None),
+])
+def test_undefined_metrics_fail_the_job_with_the_reason(summary, metric, bound):
+    from metaopt.app.tune import metric_value
+    from metaopt.registry import task_for
+
+    with pytest.raises(ValueError, match=metric):
+        metric_value(summary, metric, task_for(summary), bound)

@@ -7,13 +7,12 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import Downhill, RecordingProxy, Trap
 from metaopt.problems.functions import BenchmarkFunction
+from toy_problems import Downhill, RecordingProxy, Trap
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking
@@ -21,7 +20,6 @@ from metaopt.optimizers.de import DE
 from metaopt.optimizers.ga import GA
 from metaopt.optimizers.pso import PSO
 
-ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["pso", "ga", "de"]
 SMALL = {"pso": {"swarm_size": 12}, "ga": {"population_size": 12}, "de": {"population_size": 12}}
 POP = {"pso": "swarm_size", "ga": "population_size", "de": "population_size"}
@@ -48,19 +46,19 @@ def _make(name, **params):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_max_iterations_and_own_end(name):
-    proxy = RecordingProxy(Trap())
+def test_max_iterations_and_own_end(name, trap, record):
+    proxy = record(trap)
     res = _make(name).minimize(proxy, Budget(max_iterations=5), 0)
     assert res.iterations == 5 and res.stop_reason == "max_iterations"
     assert res.history.iteration.tolist() == list(range(6))  # entry 0: the initial population
     assert res.evaluations == proxy.rows == 12 * 6
-    res = _make(name, max_iterations=3).minimize(RecordingProxy(Trap()), None, 0)
+    res = _make(name, max_iterations=3).minimize(record(trap), None, 0)
     assert res.stop_reason == "completed" and res.iterations == 3 and res.evaluations == 12 * 4
 
 
 @pytest.mark.parametrize("name,params", VARIANTS, ids=VARIANT_IDS)
-def test_history_is_monotone_under_the_ranking(name, params):
-    res = _make(name, **params).minimize(Trap(), Budget(max_evaluations=600), 1)
+def test_history_is_monotone_under_the_ranking(name, params, trap):
+    res = _make(name, **params).minimize(trap, Budget(max_evaluations=600), 1)
     h, rank = res.history, Ranking()
     assert np.all(np.diff(h.evaluations) > 0)
     for k in range(1, len(h.evaluations)):
@@ -86,24 +84,24 @@ def test_seed_reproducibility(name, params):
 
 
 @pytest.mark.parametrize("name,params", VARIANTS, ids=VARIANT_IDS)
-def test_bounds_never_left(name, params):
+def test_bounds_never_left(name, params, downhill, record):
     """The optimum is the lower corner, so every search presses against the bounds (Proxy asserts)."""
-    proxy = RecordingProxy(Downhill())
+    proxy = record(downhill)
     res = _make(name, **params).minimize(proxy, Budget(max_evaluations=1500), 3)
     assert proxy.rows == 1500
     assert np.all(res.x >= Downhill.lower) and np.all(res.x <= Downhill.upper)
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_whole_population_is_one_batch_per_generation(name):
-    proxy = RecordingProxy(Trap())
+def test_whole_population_is_one_batch_per_generation(name, trap, record):
+    proxy = record(trap)
     _make(name).minimize(proxy, Budget(max_evaluations=12 * 10 + 5), 0)
     sizes = [len(b) for b in proxy.batches]
     assert sizes == [12] * 10 + [5]  # the initial population, 9 generations, then a truncated one
 
 
-def test_de_immediate_updating_evaluates_trial_by_trial():
-    proxy = RecordingProxy(Trap())
+def test_de_immediate_updating_evaluates_trial_by_trial(trap, record):
+    proxy = record(trap)
     metaopt.make("de", population_size=6, vectorized=False).minimize(proxy, Budget(max_iterations=2), 0)
     assert [len(b) for b in proxy.batches] == [6] + [1] * 12
 
@@ -124,12 +122,12 @@ def test_pso_reflect_folds_far_excursions_back():
 
 
 @pytest.mark.parametrize("name,params", VARIANTS, ids=VARIANT_IDS)
-def test_feasibility_rules_keep_the_search_feasible(name, params):
+def test_feasibility_rules_keep_the_search_feasible(name, params, trap, record):
     """Trap rewards leaving the feasible ball. Under the feasibility rules a feasible best (personal,
     global, member, elite) is never replaced by an infeasible point, so after the first feasible point the
     best stays feasible and the search gathers on the ball's surface, where the constrained optimum is; a
     search ranking by objective alone would flee to the corners of the box (distance about 7 from c)."""
-    proxy = RecordingProxy(Trap())
+    proxy = record(trap)
     res = _make(name, **{**SMALL[name], POP[name]: 20}, **params).minimize(
         proxy, Budget(max_evaluations=4000), 5)
     assert res.feasible and res.objective == pytest.approx(-Trap.r, abs=0.05)
@@ -216,13 +214,13 @@ def test_pso_inertia_schedule():
     assert lin.inertia_at(500, 101) == pytest.approx(0.4)
 
 
-def test_pso_linear_inertia_follows_the_evaluation_budget(monkeypatch):
+def test_pso_linear_inertia_follows_the_evaluation_budget(monkeypatch, trap):
     """With a budget of 12 + 12 k evaluations, the run lasts k iterations: w reaches inertia_end."""
     seen = []
     real = PSO.inertia_at
     monkeypatch.setattr(PSO, "inertia_at", lambda self, k, planned: seen.append((k, planned))
                         or real(self, k, planned))
-    PSO(swarm_size=12, inertia_schedule="linear").minimize(Trap(), Budget(max_evaluations=12 + 12 * 20), 0)
+    PSO(swarm_size=12, inertia_schedule="linear").minimize(trap, Budget(max_evaluations=12 + 12 * 20), 0)
     assert (20, 20) in seen and {planned for _, planned in seen} == {20}
     assert PSO(inertia_schedule="linear").inertia_at(20, 20) == pytest.approx(0.4)
 

@@ -9,14 +9,14 @@ import os
 import subprocess
 import sys
 import warnings
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import Downhill, Trap
-from conftest import RecordingProxy as Proxy  # the shared probes and recording proxy
 from metaopt.problems.functions import BenchmarkFunction
+from repo_paths import ROOT
+from toy_problems import Downhill, Trap
+from toy_problems import RecordingProxy as Proxy  # the shared probes and recording proxy
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking
@@ -24,7 +24,6 @@ from metaopt.core import Evaluator
 from metaopt.optimizers.cmaes import generation_ranks
 from metaopt.optimizers.nevergrad_opt import DEATH_LOSS, _LossEncoding
 
-ROOT = Path(__file__).resolve().parents[1]
 # Small settings that keep each run under a few seconds. NGOpt at D = 3, a budget of 300 and 4 workers picks
 # nevergrad's MetaModel, whose randomness all comes from the parametrization's random state, and which
 # crashes under numpy >= 2.4 without the backported fix in metaopt/optimizers/nevergrad_opt.py.
@@ -55,9 +54,9 @@ def _make(key, **params):
 
 @pytest.mark.parametrize("key", RUNS)
 @pytest.mark.parametrize("budget", [1, 30, 101])
-def test_max_evaluations_exact_and_batches(key, budget):
+def test_max_evaluations_exact_and_batches(key, budget, trap, record):
     """101 and 30 are not multiples of the batch: the last batch is truncated to what is left."""
-    proxy = Proxy(Trap())
+    proxy = record(trap)
     res = _make(key).minimize(proxy, Budget(max_evaluations=budget), 0)
     assert proxy.rows == res.evaluations == budget
     assert res.stop_reason == "max_evaluations"
@@ -68,31 +67,31 @@ def test_max_evaluations_exact_and_batches(key, budget):
     assert res.history.evaluations[-1] == budget
 
 
-def test_nevergrad_is_told_the_budget_and_its_default():
+def test_nevergrad_is_told_the_budget_and_its_default(trap, record):
     opt = metaopt.make("nevergrad", method="DE", num_workers=4, default_evaluations=22)
-    ev = Evaluator(Trap(), Budget(max_evaluations=57), Ranking())
+    ev = Evaluator(trap, Budget(max_evaluations=57), Ranking())
     assert opt.nevergrad_budget(ev) == 57
     assert opt.build(ev, np.random.default_rng(0)).budget == 57
-    proxy = Proxy(Trap())
+    proxy = record(trap)
     res = opt.minimize(proxy, Budget(max_seconds=60), 0)  # no max_evaluations: default_evaluations
     assert res.evaluations == proxy.rows == 22 and res.stop_reason == "completed"
     assert [len(b) for b in proxy.batches] == [4] * 5 + [2] and res.extra["nevergrad_budget"] == 22
 
 
 @pytest.mark.parametrize("key", ["cmaes", "nevergrad-DE"])
-def test_one_iteration_per_batch_and_callbacks(key):
+def test_one_iteration_per_batch_and_callbacks(key, trap, record):
     seen = []
-    proxy = Proxy(Trap())
+    proxy = record(trap)
     res = _make(key).minimize(proxy, Budget(max_iterations=4), 0, callback=lambda p: seen.append(p))
     assert res.stop_reason == "max_iterations" and res.iterations == 4 == len(proxy.batches)
     assert [p.evaluations for p in seen] == [BATCH[key] * k for k in range(1, 5)]
-    res = _make(key).minimize(Proxy(Trap()), None, 0, callback=lambda p: p.iteration == 2)
+    res = _make(key).minimize(record(trap), None, 0, callback=lambda p: p.iteration == 2)
     assert res.stop_reason == "callback" and res.iterations == 2
 
 
-def test_cmaes_own_end_is_pycmas_without_restarts():
+def test_cmaes_own_end_is_pycmas_without_restarts(trap, record):
     opt = metaopt.make("cmaes", population_size=6, max_iterations=5, restarts=0)
-    res = opt.minimize(Proxy(Trap()), None, 0)
+    res = opt.minimize(record(trap), None, 0)
     assert res.stop_reason == "completed" and res.iterations == 5 and res.evaluations == 30
     assert "maxiter" in opt.last_stop and res.extra["restarts"] == 0
     # on the sphere pycma's own criterion (the step size below tolx) ends the run before the budget
@@ -189,14 +188,14 @@ def test_cmaes_restarts_double_the_population_and_are_reproducible():
     assert len(starts) and not np.allclose(means[0], means[1])
 
 
-def test_cmaes_restarts_cap_and_iterations_across_restarts():
+def test_cmaes_restarts_cap_and_iterations_across_restarts(trap, record):
     opt = metaopt.make("cmaes", population_size=6, max_iterations=3, restarts=2)
-    proxy = Proxy(Trap())
+    proxy = record(trap)
     res = opt.minimize(proxy, None, 0)
     assert res.stop_reason == "completed" and res.extra["restarts"] == 2
     assert [len(b) for b in proxy.batches] == [6] * 3 + [12] * 3 + [24] * 3
     assert res.iterations == 9 == len(opt.restart_stops) * 3  # an iteration: a generation of any run
-    res = metaopt.make("cmaes", population_size=6, max_iterations=3).minimize(Proxy(Trap()), Budget(max_iterations=7), 0)
+    res = metaopt.make("cmaes", population_size=6, max_iterations=3).minimize(record(trap), Budget(max_iterations=7), 0)
     assert res.stop_reason == "max_iterations" and res.evaluations == 6 * 3 + 12 * 3 + 24
 
 
@@ -242,10 +241,10 @@ def test_cmaes_no_pycma_warning_on_a_shifted_ellipsoid_in_a_box(params):
     ("nevergrad-DE", {}), ("nevergrad-CMA", {"bounds_method": "clipping"}),
     ("nevergrad-OnePlusOne", {"bounds_method": "arctan"}), ("nevergrad-CMA", {"bounds_method": "tanh"}),
 ])
-def test_bounds_never_left(key, params):
+def test_bounds_never_left(key, params, downhill, record):
     """Downhill's optimum is the lower corner of an asymmetric box: every search presses against it
     (Proxy asserts that every point is inside)."""
-    proxy = Proxy(Downhill())
+    proxy = record(downhill)
     res = _make(key, **params).minimize(proxy, Budget(max_evaluations=600), 3)
     assert proxy.rows == 600
     assert res.objective < Downhill().evaluate(((Downhill.lower + Downhill.upper) / 2)[None])[0]

@@ -1,7 +1,9 @@
 """The contract every registered optimizer keeps, tested over ``metaopt.available()`` (a new optimizer is
 covered by registering it): exact evaluation and iteration budgets, a best-so-far history that ends
 where the run ended, the best point ever evaluated as the result, the 'death' rule, bounds, seeds, and
-a YAML config that lists every parameter with its dataclass default.
+a YAML config that lists every parameter with its dataclass default; then fault injection over every
+registered optimizer (non-finite objectives, bad violations and shapes, bad boxes, NaN budgets) and into
+their parameters (generic nonsense, impossible values per optimizer, docs/inputs.md's tables).
 
 Each optimizer is run on the first problem it accepts (``check_problem``) of each entry of
 :data:`PROBLEMS`: a constrained toy problem, and the UAV plan at t = 0 in the controls encoding under the
@@ -9,20 +11,36 @@ risk threat model; else the UAV plan at t = 0 of the paper (the convex reference
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
+import math
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import Downhill, RecordingProxy, Trap
+from fault_injection import (
+    BAD_BOXES,
+    BAD_NUMBERS,
+    PROPERTY,
+    SHAPES,
+    SphereLike,
+    base_problem,
+    faulty,
+    one_line,
+    reference_best,
+    same,
+)
+from hypothesis import given
+from hypothesis import strategies as st
+from repo_paths import ROOT
+from toy_problems import Downhill, RecordingProxy, Trap, split
 
 import metaopt
-from metaopt import Budget, ConfigError, Ranking
+from metaopt import Budget, ConfigError, ProblemError, Ranking
+from metaopt.constraints import RULES
 
-ROOT = Path(__file__).resolve().parents[1]
 NAMES = metaopt.available()
 
 
@@ -208,3 +226,228 @@ def test_the_config_of_every_optimizer_is_its_dataclass_defaults(name):
     assert cfg.pop("name") == name
     assert cfg == fields
     assert metaopt.make(name, **cfg).params() == metaopt.make(name).params()
+
+
+# --- faults: bad outputs, boxes and budgets, for every registered optimizer ---------------------------------
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_problem_reusing_its_output_buffers_gives_the_same_run(name):
+    """The evaluator hands optimizers copies: in-place updates of their populations cannot reach the
+    problem's buffers, nor the problem's next call overwrite what an optimizer holds."""
+
+    class Reusing(type(base_problem(name))):
+        def evaluate(self, X):
+            f, v = split(super().evaluate(X), len(X))
+            n = len(X)
+            if not hasattr(self, "buf") or len(self.buf[0]) < n:
+                self.buf = (np.empty(n), np.empty(n))
+            bf, bv = self.buf[0][:n], self.buf[1][:n]
+            bf[:], bv[:] = f, v
+            return SimpleNamespace(objective=bf, violation=bv)
+
+    base = base_problem(name)
+    reusing = copy.copy(base)
+    reusing.__class__ = Reusing
+    a = metaopt.make(name).minimize(base, Budget(max_evaluations=500), 0)
+    b = metaopt.make(name).minimize(reusing, Budget(max_evaluations=500), 0)
+    assert np.array_equal(a.x, b.x) and a.objective == b.objective and a.evaluations == b.evaluations
+
+
+@pytest.mark.parametrize("case", ["dim_0", "dim_fraction", "dim_nan", "lower_above_upper", "upper_inf"])
+@pytest.mark.parametrize("name", NAMES)
+def test_every_optimizer_refuses_a_bad_dimension_or_box_before_evaluating(name, case):
+    """The same one-line error for every optimizer, from the problem class it accepts, nothing evaluated."""
+    base = base_problem(name)
+    attrs = dict(BAD_BOXES[case])
+    p = faulty(base, **attrs)
+    with pytest.raises(ProblemError) as info:
+        metaopt.make(name).minimize(p, Budget(max_evaluations=50), 0)
+    one_line(info, f"Faulty{type(base).__name__}")
+    assert p.log == []
+    with pytest.raises(ProblemError):
+        metaopt.make(name).check_problem(p)  # what the app calls before a run
+
+
+@pytest.mark.parametrize("name", NAMES)
+@PROPERTY
+@given(rule=st.sampled_from(RULES), bad=st.sampled_from([*BAD_NUMBERS, "mixed"]), fraction=st.floats(0, 1),
+       pattern=st.integers(0, 2**32 - 1), max_evaluations=st.integers(1, 400))
+def test_non_finite_objectives_never_win_and_budgets_stay_exact(name, rule, bad, fraction, pattern,
+                                                                max_evaluations):
+    def corrupt(call, f, v):
+        rng = np.random.default_rng([pattern, call])
+        hit = rng.random(len(f)) < fraction
+        f[hit] = rng.choice(BAD_NUMBERS, hit.sum()) if bad == "mixed" else bad
+        return SimpleNamespace(objective=f, violation=v)
+
+    p = faulty(base_problem(name), corrupt)
+    res = metaopt.make(name, constraint_rule=rule).minimize(p, Budget(max_evaluations=max_evaluations), 0)
+    rows = sum(len(X) for X, _ in p.log)
+    assert res.evaluations == rows <= max_evaluations
+    assert rows == max_evaluations or res.stop_reason == "completed"
+    bx, bf, bv = reference_best(p.log, rule)
+    assert np.array_equal(res.x, bx) and same(res.objective, bf) and res.violation == bv
+    if any(np.isfinite(split(out, len(X))[0]).any() for X, out in p.log):
+        assert math.isfinite(res.objective)
+    assert same(float(res.history.best_objective[-1]), res.objective)
+
+
+@pytest.mark.parametrize("name", NAMES)
+@PROPERTY
+@given(value=st.one_of(st.just(-math.inf), st.floats(-1e9, -1e-12)),
+       at_call=st.integers(0, 3), row=st.integers(0, 10_000))
+def test_bad_violations_are_refused_by_every_optimizer(name, value, at_call, row):
+    def corrupt(call, f, v):
+        if call >= at_call:
+            v[row % len(v)] = value
+        return SimpleNamespace(objective=f, violation=v)
+
+    p = faulty(base_problem(name), corrupt)
+    try:
+        metaopt.make(name).minimize(p, Budget(max_evaluations=300), 0)
+    except ProblemError as e:
+        n = len(p.log[-1][0])
+        assert len(p.log) == at_call + 1  # refused at the first bad batch, nothing evaluated after it
+        msg = str(e)
+        assert "\n" not in msg and msg.startswith(f"Faulty{type(p).__mro__[1].__name__}.evaluate returned ")
+        assert f"violation={value!r} at row {row % n} of a batch of {n}" in msg
+    else:
+        assert len(p.log) <= at_call  # the run ended before the fault
+
+
+@pytest.mark.parametrize("name", NAMES)
+@PROPERTY
+@given(what=st.sampled_from(["objective", "violation"]), shape=st.sampled_from(sorted(SHAPES)),
+       at_call=st.integers(0, 3))
+def test_wrong_shapes_are_refused_by_every_optimizer(name, what, shape, at_call):
+    def corrupt(call, f, v):
+        out = {"objective": f, "violation": v}
+        if call >= at_call:
+            out[what] = SHAPES[shape](out[what])
+        return SimpleNamespace(**out)
+
+    p = faulty(base_problem(name), corrupt)
+    try:
+        metaopt.make(name).minimize(p, Budget(max_evaluations=300), 0)
+    except ProblemError as e:
+        n = len(p.log[-1][0])
+        assert len(p.log) == at_call + 1
+        assert f"returned {what} of shape" in str(e) and f"expected shape (N,) = ({n},)" in str(e)
+    else:
+        assert len(p.log) <= at_call
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("max_evaluations", [1, 7, 123])
+def test_budget_exact_when_every_objective_is_nan(name, max_evaluations):
+    p = faulty(base_problem(name), lambda call, f, v: SimpleNamespace(objective=f * np.nan, violation=v))
+    res = metaopt.make(name).minimize(p, Budget(max_evaluations=max_evaluations), 0)
+    rows = sum(len(X) for X, _ in p.log)
+    assert res.evaluations == rows
+    assert rows == max_evaluations or res.stop_reason == "completed"
+    assert any(np.array_equal(res.x, x) for X, _ in p.log for x in X)
+
+
+# --- faults: optimizer parameters (generic over every registered optimizer, then per optimizer) -------------
+
+
+def _fields(name):
+    return [f for f in dataclasses.fields(metaopt.optimizer_class(name)) if f.init]
+
+
+def _generic_bad_values():
+    """(optimizer, parameter, bad value) for every parameter of every registered optimizer: NaN, a
+    string and a bool for a number, a string and a number for a bool, a number for a string."""
+    cases = []
+    for name in NAMES:
+        for f in _fields(name):
+            kind = str(f.type)
+            if "bool" in kind:
+                values = ["yes", 2]
+            elif "int" in kind or "float" in kind:
+                values = [math.nan, "abc", True]
+            elif "str" in kind:
+                values = [3]
+            else:
+                continue
+            cases += [pytest.param(name, f.name, value, id=f"{name}-{f.name}-{value!r}") for value in values]
+    return cases
+
+
+@pytest.mark.parametrize("name, param, value", _generic_bad_values())
+def test_every_parameter_of_every_optimizer_refuses_nonsense(name, param, value):
+    with pytest.raises(ConfigError) as info:
+        metaopt.make(name, **{param: value})
+    one_line(info, f"{param}={value!r}")
+
+
+@pytest.mark.parametrize("name, params, needle", [
+    ("pso", {"inertia": math.inf}, "inertia=inf: must be a finite number >= 0"),
+    ("pso", {"inertia_end": math.inf}, "inertia_end=inf"),
+    ("pso", {"cognitive": math.inf}, "cognitive=inf"),
+    ("pso", {"social": -math.inf}, "social=-inf"),
+    ("pso", {"velocity_clamp": math.inf}, "velocity_clamp=inf: must be a finite number > 0 or null"),
+    ("pso", {"swarm_size": 2.0}, "swarm_size=2.0: must be an integer >= 2"),
+    ("ga", {"crossover_eta": math.inf}, "crossover_eta=inf"),
+    ("ga", {"mutation_eta": math.inf}, "mutation_eta=inf"),
+    ("ga", {"mutation_gene_prob": math.inf}, "mutation_gene_prob=inf: must be a finite number in [0, 1] or null"),
+    ("ga", {"tournament_size": 101}, "tournament_size=101: must be an integer in [1, population_size]"),
+    ("ga", {"elites": -1}, "elites=-1"),
+    ("de", {"mutation": math.inf}, "mutation=inf: must be a finite number in (0, 2]"),
+    ("de", {"mutation_max": math.nan}, "mutation_max=nan: must be a finite number in [mutation, 2]"),
+    ("de", {"recombination": -math.inf}, "recombination=-inf"),
+    ("wpa", {"scout_factor": math.inf}, "scout_factor=inf: must be a finite number > 0"),
+    ("wpa", {"distance_factor": math.inf}, "distance_factor=inf"),
+    ("wpa", {"step_factor": math.inf}, "step_factor=inf"),
+    ("iwpa", {"renewal_factor": math.inf}, "renewal_factor=inf"),
+    ("iwpa", {"step_phase": "yes"}, "step_phase='yes': must be true or false"),
+    ("wpa", {"direction_phase": 1}, "direction_phase=1"),
+    ("wpa", {"max_wander": -1}, "max_wander=-1: must be an integer >= 0"),
+    ("convex", {"clearance_margin_m": math.inf}, "clearance_margin_m=inf: must be a finite number > 0"),
+    ("convex", {"clearance_margin_m": "1"}, "clearance_margin_m='1'"),
+    ("convex", {"bound_safety": 1.0}, "bound_safety=1.0: must be a finite number in [0, 1)"),
+    ("convex", {"check_points": 4.0}, "check_points=4.0: must be an integer"),
+    ("wpa", {"constraint_rule": "Death"}, "constraint_rule='Death'"),
+])
+def test_impossible_parameter_values(name, params, needle):
+    if name not in NAMES:
+        pytest.skip(f"{name} is not registered")
+    with pytest.raises(ConfigError) as info:
+        metaopt.make(name, **params)
+    one_line(info, needle)
+
+
+@pytest.mark.parametrize("name, params", [
+    ("pso", {"inertia": 1, "velocity_clamp": None, "cognitive": np.float64(1.0)}),
+    ("ga", {"mutation_gene_prob": None, "crossover_eta": 0}),
+    ("de", {"mutation": 2, "mutation_max": 2.0, "vectorized": np.bool_(False)}),
+    ("wpa", {"pack_size": np.int64(3), "step_phase": np.bool_(True)}),
+])
+def test_boundary_parameter_values_are_accepted(name, params):
+    opt = metaopt.make(name, **params)
+    res = opt.minimize(SphereLike(), Budget(max_evaluations=30), 0)
+    assert res.evaluations == 30
+
+
+def _documented_parameters():
+    """``{optimizer: {parameter, ...}}`` from the tables of docs/inputs.md's optimizer sections."""
+    text = (ROOT / "docs" / "inputs.md").read_text(encoding="utf-8")
+    body = text.split("## Optimizer parameters", 1)[1].split("\n## ", 1)[0]
+    documented = {}
+    for section in body.split("\n### ")[1:]:
+        heading, *lines = section.splitlines()
+        names = [part.strip("` ") for part in heading.replace(" and ", ",").split(",")]
+        params = {ln.split("|")[1].strip(" `") for ln in lines if ln.startswith("| `")}
+        documented.update({n: params for n in names})
+    return documented
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_inputs_page_documents_every_parameter(name):
+    """docs/inputs.md has one table row per parameter of every built-in optimizer (an optimizer added
+    elsewhere without a section there is reported as skipped, so the gap is visible)."""
+    documented = _documented_parameters()
+    if name not in documented:
+        pytest.skip(f"docs/inputs.md has no section for {name!r} yet")
+    assert documented[name] == {f.name for f in _fields(name)} - {"constraint_rule"}

@@ -1,4 +1,4 @@
-"""One NaN policy for every registered optimizer (issue 18 item 8, beside tests/test_contract.py): an
+"""One NaN policy for every registered optimizer (issue 18 item 8, beside test_contract.py): an
 evaluation whose objective is NaN, or whose violation is NaN or +inf, is a failed evaluation, counted in
 the budget and ranked after every candidate with finite values, under both constraint rules; the run goes
 on (metaopt.core.Problem). Each optimizer runs on the first problem it accepts, as in the contract."""
@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import RecordingProxy, Trap, split
+from toy_problems import RecordingProxy, Trap, split
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking

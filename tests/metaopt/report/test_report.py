@@ -1,4 +1,4 @@
-"""``metaopt.report`` on sweeps written by hand (tests/sweep_files.py): tables and statistics against
+"""``metaopt.report`` on sweeps written by hand (tests/support/sweep_files.py): tables and statistics against
 hand-computed values, arms from the sweep's factors with numbers sorted as numbers, metrics by problem
 type, the failure counted and reported, figures written, the IOHprofiler export read back (and laid out
 as ioh's own logger lays it out), ``load`` for notebooks; plus one real tiny sweep end to end."""

@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 from metaopt.problems.uav import kernel_numba, numerics
 from metaopt.problems.uav.kernel_numpy import EQUAL_STEP, HEADING, ROBUST, CostParams
+from repo_paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 X86 = platform.machine().lower() in ("x86_64", "amd64")
 
 # sha256 (first 16 hex digits) of the kernels' outputs on the inputs of _kernel_digest, compiled for the

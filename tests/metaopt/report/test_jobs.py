@@ -1,21 +1,19 @@
-"""Fault injection into the report's input: files that cannot be decoded, result.json fields of the
-wrong type, CSV files that miss a column or hold a bad cell, and bad command-line options.
+"""metaopt.report.jobs, fault injection into the report's input: files that cannot be decoded, result.json
+fields of the wrong type, CSV files that miss a column or hold a bad cell.
 
 A job whose files cannot be used is listed as ``unreadable`` with one line naming the file and what is
-wrong, and left out of every table, while the other jobs are reported; a bad option exits with status 2
-and one line, before anything is written. Grouped by boundary: decoding, result.json, CSV columns, CSV
-cells, what must still work, the command line."""
+wrong, and left out of every table, while the other jobs are reported. Grouped by boundary: decoding,
+result.json, CSV columns, CSV cells, what must still work. The command line's faults are in
+test_cli.py beside this file, the readers' in tests/metaopt/test_run_files.py."""
 
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
-import os
 
 import pytest
-from sweep_files import JOBS, write_job, write_static, write_sweep
+from sweep_files import write_static
 
 import metaopt.report as report
 from metaopt import run_files
@@ -24,9 +22,6 @@ from metaopt.uav import run_files as mission_files
 BAD = "wpa seed 0"  # the job every case damages: batch/0
 
 
-@pytest.fixture
-def sweep(tmp_path):
-    return write_sweep(tmp_path / "sweep", failed=False)
 
 
 def job0(sweep):
@@ -290,152 +285,3 @@ def test_nulls_where_json_has_no_inf(sweep, tmp_path):
     rep, _ = build(sweep, tmp_path)
     assert all(j.ok for j in rep.jobs)
     assert math.isnan(rep.tidy.set_index("job").loc["batch/0", "t0_feasible"])
-
-
-# --- the command line: one line, exit 2, nothing written --------------------------------------------------
-
-
-OPTIONS = {
-    "lower-bound nan": (["--lower-bound", "nan"], "--lower-bound=nan: must be a finite number"),
-    "lower-bound inf": (["--lower-bound", "inf"], "--lower-bound=inf: must be a finite number"),
-    "lower-bound -inf": (["--lower-bound=-inf"], "--lower-bound=-inf: must be a finite number"),
-    "lower-bound text": (["--lower-bound", "low"], "--lower-bound='low': not a number"),
-    "target-gap 0": (["--target-gap", "0"], "--target-gap=0: must be a finite number > 0"),
-    "target-gap negative": (["--target-gap=-1"], "--target-gap=-1: must be a finite number > 0"),
-    "target-gap nan": (["--target-gap", "nan"], "--target-gap=nan"),
-    "target-gap inf": (["--target-gap", "inf"], "--target-gap=inf"),
-    "seed negative": (["--seed-for-figures=-1"], "--seed-for-figures=-1: must be >= 0"),
-    "seed text": (["--seed-for-figures", "x"], "--seed-for-figures='x': not an integer"),
-    "arm-by unknown": (["--arm-by", "optimizer.nope"], "--arm-by optimizer.nope: not a configuration key"),
-    "arm-by empty": (["--arm-by", ","], "--arm-by ',': name at least one configuration key"),
-    "unknown option": (["--colour", "red"], "unrecognized arguments: --colour red"),
-}
-
-
-@pytest.mark.parametrize("case", list(OPTIONS))
-def test_a_bad_option_is_one_line_and_writes_nothing(sweep, tmp_path, capsys, case):
-    args, needle = OPTIONS[case]
-    out = tmp_path / "out"
-    assert report.main([str(sweep), "--out", str(out), *args]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and needle in err, err
-    assert "Traceback" not in err and not out.exists()
-
-
-def _file(tmp_path):
-    f = tmp_path / "a_file"
-    f.write_text("x")
-    return f
-
-
-PLACES = {
-    "out is a file": (lambda t, s: ["--out", str(_file(t))], "--out {}: exists and is not a directory"),
-    "out below a file": (lambda t, s: ["--out", str(_file(t) / "report")], "is not a writable directory"),
-    "ioh is a file": (lambda t, s: ["--out", str(t / "out"), "--ioh", str(_file(t))],
-                      "--ioh {}: exists and is not a directory"),
-    "sweep missing": (lambda t, s: [str(t / "nope")], "sweep directory {} does not exist"),
-    "sweep is a file": (lambda t, s: [str(_file(t))], "is not a directory"),
-    "sweep empty": (lambda t, s: [str((t / "empty").mkdir() or t / "empty")], "holds no job"),
-    "second sweep missing": (lambda t, s: [str(t / "gone")], "sweep directory {} does not exist"),
-}
-
-
-@pytest.mark.parametrize("case", list(PLACES))
-def test_a_bad_place_is_one_line_and_writes_nothing(sweep, tmp_path, capsys, case):
-    make, needle = PLACES[case]
-    extra = make(tmp_path, sweep)
-    args = [str(sweep), *extra] if case.startswith(("out", "ioh", "second")) else list(extra)
-    if not any(a == "--out" for a in args):
-        args += ["--out", str(tmp_path / "out")]
-    assert report.main(args) == 2
-    err = capsys.readouterr().err.strip()
-    path = next((a for a in reversed(extra) if a.startswith(str(tmp_path))), "")
-    assert err.count("\n") == 0 and needle.format(path) in err, err
-    assert not (tmp_path / "out").exists() and not (sweep / "report").exists()
-
-
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes anywhere")
-def test_an_unwritable_out_directory(sweep, tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    try:
-        assert report.main([str(sweep), "--out", str(ro / "report")]) == 2
-        assert "is not a writable directory" in capsys.readouterr().err
-    finally:
-        ro.chmod(0o700)
-
-
-def test_an_existing_report_is_replaced_whole_and_other_directories_are_refused(sweep, tmp_path, capsys):
-    out = tmp_path / "out"
-    out.mkdir()
-    (out / "report.md").write_text("an old report")
-    (out / "old.txt").write_text("of the old report")
-    assert report.main([str(sweep), "--out", str(out), "--no-figures"]) == 0
-    assert not (out / "old.txt").exists() and "# metaopt report" in (out / "report.md").read_text()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "sweep"]  # nothing staged is left
-    # a directory that is not a report (here: the sweep itself, and a folder of other files) is never replaced
-    other = tmp_path / "mine"
-    other.mkdir()
-    (other / "notes.txt").write_text("keep")
-    for target in (other, sweep):
-        assert report.main([str(sweep), "--out", str(target), "--no-figures"]) == 2
-        err = capsys.readouterr().err.strip()
-        assert err.count("\n") == 0 and "exists and is not a report" in err, err
-    assert (other / "notes.txt").read_text() == "keep" and (sweep / "batch" / "0" / "result.json").is_file()
-
-
-def test_a_report_that_fails_leaves_the_old_one_and_nothing_half_written(sweep, tmp_path, monkeypatch):
-    from metaopt.report import figures
-
-    out, ioh_dir = tmp_path / "out", tmp_path / "ioh"
-    assert report.main([str(sweep), "--out", str(out), "--no-figures", "--ioh", str(ioh_dir)]) == 0
-    before = {p.relative_to(tmp_path): p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()
-              and not p.is_relative_to(sweep)}
-
-    def boom(*args, **kw):
-        raise OSError(28, "No space left on device")
-
-    monkeypatch.setattr(figures, "all_figures", boom)
-    assert report.main([str(sweep), "--out", str(out), "--ioh", str(ioh_dir)]) == 2
-    after = {p.relative_to(tmp_path): p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()
-             and not p.is_relative_to(sweep)}
-    assert after == before  # the old report and export as they were, no staging folder left
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ioh", "out", "sweep"]
-
-
-def test_every_job_unreadable_exits_1_and_lists_them(tmp_path, capsys):
-    for n, seed in enumerate((0, 1)):
-        d = write_job(tmp_path / "s" / str(n), "wpa", seed, JOBS[("wpa", seed)])
-        (d / "result.json").write_text("{")
-    assert report.main([str(tmp_path / "s"), "--no-figures"]) == 1
-    md = (tmp_path / "s" / "report" / "report.md").read_text()
-    assert md.count("is not valid JSON") == 2 and "0 ok, 0 failed, 2 unreadable" in md
-
-
-# --- the readers themselves ------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("text, needle", [
-    ("t,aircraft,x,y,heading_deg\n0,uav0,1,2\n", "line 2 has 4 cells"),
-    ("t,aircraft,x,y\n0,uav0,1,2\n", "misses column(s) heading_deg"),
-    ("t,aircraft,x,y,heading_deg\n0,uav0,1,2,1e999x\n", "'1e999x' is not a number"),
-    ('t,aircraft,x,y,heading_deg\n0,"uav0,1,2,3\n', "line 2 has 2 cells"),  # an unclosed quote
-])
-def test_read_table_names_the_line_and_column(tmp_path, text, needle):
-    p = tmp_path / "trajectory.csv"
-    p.write_text(text)
-    with pytest.raises(run_files.RunFileError) as e:
-        mission_files.read_trajectory(p)
-    assert str(e.value).startswith(str(p)) and needle in str(e.value)
-
-
-def test_read_table_keeps_values_exactly(tmp_path):
-    p = tmp_path / "convergence.csv"
-    buf = io.StringIO()
-    csv.writer(buf).writerows([["iteration", "evaluations", "best_objective", "best_violation", "new"],
-                               [0, 10, repr(0.1 + 0.2), "inf", ""], [1, 20.0, "-inf", "0", "7"]])
-    p.write_text(buf.getvalue())
-    df = run_files.read_table(p, run_files.CONVERGENCE)
-    assert df["best_objective"].tolist() == [0.1 + 0.2, -math.inf] and df["evaluations"].tolist() == [10, 20]
-    assert df["best_violation"].tolist() == [math.inf, 0.0] and df["new"].isna().tolist() == [True, False]
