@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from _pages import provenance, write_blocks
+from _timing import alternating_rates
 from metaopt.problems.uav import Scenario, UavOnlinePathProblem, paper_t0
 
 import metaopt
@@ -63,17 +64,7 @@ def throughput(batch: int, repeats: int, encoding: str = "equal_step",
     rng = np.random.default_rng(0)
     Y = p.lower + rng.random((batch, p.dim)) * (p.upper - p.lower)
     calls = max(3, 200_000 // batch)
-    rates: dict[str, list[float]] = {"numpy": [], "numba": []}
-    for prob in problems.values():
-        prob.evaluate(Y)
-    for _ in range(repeats):
-        for kernel, prob in problems.items():
-            t0 = time.perf_counter()
-            for _ in range(calls):
-                prob.evaluate(Y)
-            rates[kernel].append(batch * calls / (time.perf_counter() - t0))
-    ratios = [b / a for a, b in zip(rates["numpy"], rates["numba"], strict=True)]
-    return statistics.median(rates["numpy"]), statistics.median(rates["numba"]), statistics.median(ratios)
+    return alternating_rates(problems, Y, repeats, lambda kernel: calls)
 
 
 def mission(name: str, deadline_s: float | None = None, problem: str = "paper") -> dict:

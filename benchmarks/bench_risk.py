@@ -24,7 +24,6 @@ import argparse
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from _timing import alternating_rates  # noqa: E402
 from tune_planning import parse_seeds  # noqa: E402
 
 
@@ -70,18 +70,8 @@ def throughput(encoding: str, crowded: bool, batch: int, repeats: int) -> tuple[
         Y = np.clip(rng.normal(0.0, 300.0, (batch, p.dim)), p.lower, p.upper)
     else:
         Y = p.lower + rng.random((batch, p.dim)) * (p.upper - p.lower)
-    rates: dict[str, list[float]] = {"numpy": [], "numba": []}
-    for prob in problems.values():
-        prob.evaluate(Y[:10])
-    for _ in range(repeats):
-        for kernel, prob in problems.items():
-            calls = 1 if kernel == "numpy" else max(3, 100_000 // batch)
-            t0 = time.perf_counter()
-            for _ in range(calls):
-                prob.evaluate(Y)
-            rates[kernel].append(batch * calls / (time.perf_counter() - t0))
-    ratios = [b / a for a, b in zip(rates["numpy"], rates["numba"], strict=True)]
-    return statistics.median(rates["numpy"]), statistics.median(rates["numba"]), statistics.median(ratios)
+    return alternating_rates(problems, Y, repeats,
+                             lambda kernel: 1 if kernel == "numpy" else max(3, 100_000 // batch))
 
 
 def missions(options: dict, seeds: list[int]) -> dict:

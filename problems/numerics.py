@@ -7,7 +7,7 @@ is a BLAS dot product whose kernel OpenBLAS picks by CPU, and glibc's libm takes
 The functions here use + - * / floor and comparisons only, which IEEE 754 rounds the same way
 everywhere, so code that calls them instead gets the same bits on every CPU. Their error is within a few
 units in the last place of the correctly rounded result. Scalars take a pure-Python path, arrays a numpy
-one; the two give the same bits (tests/test_repro.py).
+one; the two give the same bits (tests/problems/uav/test_repro.py).
 
 A neutral module: the UAV physics (:mod:`.uav.numerics` re-exports it, with numba's pinning) and the
 toolkit's optimizers (WPA's direction coefficients) both import it. It imports nothing but numpy.

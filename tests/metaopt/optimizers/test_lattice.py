@@ -9,7 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import RecordingProxy, Sphere
+from toy_problems import RecordingProxy, Sphere
 
 import metaopt
 from metaopt import Budget, ConfigError, Ranking
