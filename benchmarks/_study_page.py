@@ -39,7 +39,7 @@ def figure(name: str, file: str, caption: str) -> list[str]:
 
 
 def header(minutes: float, commands: list[str], job_minutes: float, ceiling: bool = False,
-           run: bool = True) -> list[str]:
+           run: bool = True, seeds: tuple[int, int] = REPORT_SEEDS) -> list[str]:
     """How a section was made: machine (with metaopt's commit, ``+dirty`` for uncommitted changes) and
     date; the jobs' time and this invocation's; the seeds; the commands."""
     ceiling_note = " and the ceiling's search time" if ceiling else ""
@@ -53,8 +53,8 @@ def header(minutes: float, commands: list[str], job_minutes: float, ceiling: boo
             f"start-up not counted) add up to {job_minutes:.1f} minutes of one core; they "
             f"run two at a time through hydra/launcher=parallel, so wall times per replan include that "
             f"contention. {invocation}",
-            f"- scenario seeds: as stated in each section, all within {REPORT_SEEDS[0]}-"
-            f"{REPORT_SEEDS[1] - 1}; the planning model was tuned on {TUNING_SEEDS}; the two sets are "
+            f"- scenario seeds: as stated in each section, all within {seeds[0]}-"
+            f"{seeds[1] - 1}; the planning model was tuned on {TUNING_SEEDS}; the two sets are "
             "disjoint",
             "- commands:", "", "```bash", *commands, "```", ""]
 

@@ -77,9 +77,10 @@ def calibration(name: str) -> list[str]:
             "so this checks the model, not the mission.", ""]
 
 
-def targets(head: pd.DataFrame, every: pd.DataFrame, ceiling: pd.DataFrame, kernel_ratio: float | None,
-            job_minutes: float) -> list[str]:
-    """Issue 17's targets against what this study measured."""
+def targets(head: pd.DataFrame, every: pd.DataFrame, equal: pd.DataFrame, ceiling: pd.DataFrame,
+            bench: dict[str, float], job_minutes: float) -> list[str]:
+    """Issue 17's targets against what this study measured: ``head`` the headline arm, ``every`` every
+    mission of the study (the flight rules), ``equal`` the optimizers at equal evaluations."""
     k, n = int(head.success.sum()), len(head)
     tts = float(np.median(head[head.success == 1].terminal_time_s)) if k else float("nan")
     reg = _regret(head, ceiling)
@@ -88,7 +89,7 @@ def targets(head: pd.DataFrame, every: pd.DataFrame, ceiling: pd.DataFrame, kern
     rmax = float(head.replan_seconds_max.max())
     turn = int(every.turn_violations.sum())
     outside = float(every.seconds_outside_airspace.sum())
-    worst = every.groupby("label").success.mean().sort_values()
+    worst = equal.groupby("label").success.mean().sort_values()
     low_label, low = worst.index[0], float(worst.iloc[0])
 
     def row(what: str, target: str, got: str, ok: bool) -> str:
@@ -100,26 +101,35 @@ def targets(head: pd.DataFrame, every: pd.DataFrame, ceiling: pd.DataFrame, kern
              row(f"{HEADLINE}: median regret to the ceiling", "<= 2 s", f"{regret:.1f} s", regret <= 2),
              row("every arm: seconds above the turn limit", "0", f"{turn}", turn == 0),
              row("every arm: seconds outside the airspace", "0", f"{outside:g}", outside == 0),
-             row("every arm at equal evaluations: success", ">= 95 %", f"lowest {low:.0%} ({low_label})",
-                 low >= 0.95),
-             row(f"{HEADLINE}: replan, median of the missions' medians", "<= 0.25 s", f"{rmed:.3f} s",
-                 rmed <= 0.25),
-             row(f"{HEADLINE}: replan, largest", "<= 0.8 s", f"{rmax:.3f} s", rmax <= 0.8),
+             row("every optimizer at equal evaluations: success", ">= 95 %",
+                 f"lowest {low:.0%} ({low_label})", low >= 0.95),
+             row(f"{HEADLINE}: replan in the study, median of the missions' medians", "<= 0.25 s",
+                 f"{rmed:.3f} s", rmed <= 0.25),
+             row(f"{HEADLINE}: replan in the study, largest", "<= 0.8 s", f"{rmax:.3f} s", rmax <= 0.8)]
+    if "replan_median" in bench:
+        lines += [row(f"{HEADLINE}: replan on one core (bench_risk), median", "<= 0.25 s",
+                      f"{bench['replan_median']:.3f} s", bench["replan_median"] <= 0.25),
+                  row(f"{HEADLINE}: replan on one core (bench_risk), largest", "<= 0.8 s",
+                      f"{bench['replan_max']:.3f} s", bench["replan_max"] <= 0.8)]
+    lines += [
              row("the study's jobs", "<= 90 min of two cores", f"{job_minutes / 2:.1f} min of two cores",
                  job_minutes / 2 <= 90)]
-    if kernel_ratio is not None:
-        lines.append(row("risk kernel against its numpy twin", ">= 10x", f"{kernel_ratio:.1f}x",
-                         kernel_ratio >= 10))
-    return [*lines, "", "Replan seconds are wall time per replan with two missions running at a time on two "
-            "cores; the kernel ratio is benchmarks/bench_risk.py's, in docs/performance.md.", ""]
+    if "ratio" in bench:
+        lines.append(row("risk kernel against its numpy twin (controls, batch 100, slowest state)",
+                         ">= 10x", f"{bench['ratio']:.0f}x", bench["ratio"] >= 10))
+    return [*lines, "", "Replan seconds in the study are wall time per replan with two missions running at a "
+            "time on two cores shared with other work; on one core, and the kernel ratio, are "
+            "benchmarks/bench_risk.py's (docs/performance.md, tuning seeds 100-104). The study's time "
+            "sums each mission's wall time and the ceiling's search time, process start-up aside.", ""]
 
 
 def risk_section(head_lines: list[str], ceiling: pd.DataFrame, headline: pd.DataFrame,
-                 budget: pd.DataFrame, robust: pd.DataFrame, kernel_ratio: float | None,
+                 budget: pd.DataFrame, robust: pd.DataFrame, bench: dict[str, float],
                  job_minutes: float) -> list[str]:
     """The block ``run_experiments.risk`` of docs/results.md. ``headline``: IWPA at Table 1 and the
     lattice reference on 1000-1199; ``budget``: every optimizer at 20 000 evaluations on 1000-1099;
-    ``robust``: IWPA at 20 000 under problem=paper_robust on 1000-1099; each with a ``label`` column."""
+    ``robust``: IWPA at 20 000 under problem=paper_robust on 1000-1099; each with a ``label`` column;
+    ``bench``: bench_risk's figures (see run_experiments._bench_risk)."""
     found = int(ceiling.success.sum())
     every = pd.concat([headline, budget, robust], ignore_index=True)
     n = int((headline.label == HEADLINE).sum())
@@ -135,8 +145,8 @@ def risk_section(head_lines: list[str], ceiling: pd.DataFrame, headline: pd.Data
             "(`+optimizer=lattice`) enumerates the turn commands {-30, 0, 30} degrees a second per command "
             "exhaustively, on the same objective and constraint, and spends the rest of its budget refining "
             "around the best point.", "",
-            "### Targets", "", *targets(headline[headline.label == HEADLINE], every, ceiling, kernel_ratio,
-                                        job_minutes),
+            "### Targets", "", *targets(headline[headline.label == HEADLINE], every,
+                                        budget[budget.optimizer != "lattice"], ceiling, bench, job_minutes),
             "### The headline arms, report seeds 1000-1199", "",
             f"The clairvoyant ceiling found a success on {found} of {len(ceiling)} seeds, time to success "
             f"{med_iqr(ceiling[ceiling.success == 1].terminal_time_s)} s (median [IQR]).", "",

@@ -154,23 +154,32 @@ def run_risk(launcher: str, run: bool = True) -> None:
     paired = pd.concat([budget, lattice[lattice.scenario_seed < 1100]], ignore_index=True)
     minutes = (time.perf_counter() - started) / 60
     jobs = job_minutes([head, budget, lattice, robust], summary)
-    top = header(minutes, commands, jobs, ceiling=True, run=run)
-    write_section("risk", risk_section(top, ceiling, headline, paired, robust, _kernel_ratio(), jobs))
+    top = header(minutes, commands, jobs, ceiling=True, run=run, seeds=(1000, 1200))
+    write_section("risk", risk_section(top, ceiling, headline, paired, robust, _bench_risk(), jobs))
 
 
-def _kernel_ratio() -> float | None:
-    """The risk kernel's speed-up over its numpy twin as docs/performance.md's bench_risk block has it
-    (controls encoding, crowded state, batch 10 000), None when the block is not there."""
+def _bench_risk() -> dict[str, float]:
+    """From docs/performance.md's bench_risk block: the risk kernel's speed-up over its numpy twin at
+    problem=paper's sample count (``ratio``: the smallest over its rows at batch 100, where the issue
+    asks for 10x) and IWPA's whole replan under problem=paper in one process (``replan_median``,
+    ``replan_max``); empty when the block is not there."""
     import re
 
     from metaopt import docblocks
 
     page = ROOT / "docs" / "performance.md"
     if "bench_risk" not in docblocks.block_names(page):
-        return None
+        return {}
     text = docblocks.read_block(page, "bench_risk")
-    m = re.search(r"^\| controls \| crowded \| 10,000 \|.*\| (\d+)x \|$", text, re.M)
-    return float(m.group(1)) if m else None
+    out: dict[str, float] = {}
+    ratios = [float(m.group(1)) for m in re.finditer(r"^\| controls \| [^|]+ \| 100 \|.*\| (\d+)x \|$",
+                                                       text, re.M)]
+    if ratios:
+        out["ratio"] = min(ratios)
+    m = re.search(r"^\| problem=paper \| \d+ \| ([\d.]+) \| ([\d.]+) \|", text, re.M)
+    if m:
+        out["replan_median"], out["replan_max"] = float(m.group(1)), float(m.group(2))
+    return out
 
 
 def run_planning(launcher: str, run: bool = True) -> None:
