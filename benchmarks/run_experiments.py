@@ -6,7 +6,8 @@ Parts (``--only``; the page states the job time each took):
 
 - ``risk`` (issue 17, the default): the clairvoyant ceiling on the report seeds 1000-1199 and the sweeps
   ``study_risk`` (IWPA at Table 1 under problem=paper, the risk model, on 1000-1199),
-  ``study_risk_budget`` (every optimizer at 20 000 evaluations per replan on 1000-1099),
+  ``study_risk_budget`` and ``study_risk_cmaes`` (every optimizer at 20 000 evaluations per replan on
+  1000-1099; CMA-ES with 100 points per generation),
   ``study_risk_robust`` (IWPA at 20 000 under problem=paper_robust, the former default, on 1000-1099)
   and ``study_risk_lattice`` (the exhaustive lattice reference at 20 000 on 1000-1199); the issue's
   targets measured;
@@ -55,7 +56,8 @@ from _study_risk import risk_section
 from _study_tables import arm_label, load
 
 PARTS = {
-    "risk": ["study_risk", "study_risk_budget", "study_risk_robust", "study_risk_lattice"],
+    "risk": ["study_risk", "study_risk_budget", "study_risk_cmaes", "study_risk_robust",
+             "study_risk_lattice"],
     "study": ["study_table1", "study_budget", "study_cmaes", "study_deadline"],
     "planning": ["planning", "planning_de", "planning_horizon_de", "planning_horizon"],
 }
@@ -140,12 +142,12 @@ def run_risk(launcher: str, run: bool = True) -> None:
     for name in PARTS["risk"]:
         commands.append(sweep(name, launcher, run))
     commands.append(report("study_risk", ["sweeps/study_risk", "sweeps/ceiling200"], "optimizer,problem"))
-    commands.append(report("study_risk_budget", ["sweeps/study_risk_budget", "sweeps/study_risk_robust",
-                                                 "sweeps/study_risk_lattice", "sweeps/ceiling200"],
-                           "optimizer,problem"))
+    commands.append(report("study_risk_budget", ["sweeps/study_risk_budget", "sweeps/study_risk_cmaes",
+                                                 "sweeps/study_risk_robust", "sweeps/study_risk_lattice",
+                                                 "sweeps/ceiling200"], "optimizer,problem"))
     ceiling = load(["sweeps/ceiling200"])
     head = load(["sweeps/study_risk"])
-    budget = load(["sweeps/study_risk_budget"])
+    budget = load(["sweeps/study_risk_budget", "sweeps/study_risk_cmaes"])
     lattice = load(["sweeps/study_risk_lattice"])
     robust = load(["sweeps/study_risk_robust"])
     for d in (head, budget, lattice, robust):
