@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from _study_page import RESULTS, figure
-from _study_tables import med_iqr, paired_tests, regret_table, wilson
+from _study_tables import job_dir, med_iqr, paired_tests, regret_table, wilson
 
 from metaopt.stats import mcnemar_detectable_difference, mcnemar_pairs_for_power
 
@@ -48,13 +48,26 @@ def risk_outcomes(df: pd.DataFrame) -> list[str]:
             "horizon; otherwise UAV0 flies the manoeuvre of lowest estimated hit probability.", ""]
 
 
+def _cornered(row: pd.Series) -> int:
+    """Replans in a row, up to the last one, whose plan's estimated hit probability was at least 0.5 and
+    from which no escape manoeuvre passed (plans.csv ``hit_probability``, ``escape_passed``)."""
+    from metaopt.uav import run_files as mission_files
+
+    per = mission_files.read_plans(job_dir(row) / "plans.csv").groupby("t").first()
+    bad = (per["hit_probability"].to_numpy(float) >= 0.5) & (per["escape_passed"].to_numpy(float) == 0)
+    flipped = bad[::-1]
+    return int(np.argmin(flipped)) if not flipped.all() else int(flipped.size)
+
+
 def losses(df: pd.DataFrame, label: str) -> list[str]:
+    """The missions ``label`` lost, each with how many of its last replans found it cornered."""
     g = df[(df.label == label) & (df.success != 1)].sort_values("scenario_seed")
     if g.empty:
         return [f"{label} lost no mission.", ""]
-    items = ", ".join(f"{int(r.scenario_seed)} ({r.outcome} at {r.terminal_time_s:.0f} s)"
-                      for r in g.itertuples())
-    return [f"Missions {label} lost: {items}.", ""]
+    items = ", ".join(f"{int(r.scenario_seed)} ({r.outcome} at {r.terminal_time_s:.0f} s, cornered for the "
+                      f"last {_cornered(r)} replans)" for _, r in g.iterrows())
+    return [f"Missions {label} lost: {items}. Cornered: the plan's estimated hit probability at least 0.5 "
+            "and no escape manoeuvre passing, in every replan up to the hit.", ""]
 
 
 def calibration(name: str) -> list[str]:
