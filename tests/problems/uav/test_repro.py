@@ -158,6 +158,13 @@ def test_non_finite_angles_give_nan():
 
 
 # -- in fresh processes --------------------------------------------------------------------------------------
+# A fresh interpreter's way to this module's _kernel_digest (run from the repository's root): the module by
+# its path, its support imports from tests/support, as pytest's importlib mode finds them.
+_DIGEST = ("import importlib.util as u, sys; sys.path.insert(0, 'tests/support'); "
+           f"s = u.spec_from_file_location('repro', {str(Path(__file__).resolve())!r}); "
+           "m = u.module_from_spec(s); s.loader.exec_module(m); d = m._kernel_digest; ")
+
+
 def _python(code: str, env: dict[str, str], cwd: Path = ROOT) -> subprocess.CompletedProcess:
     full = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_CPU", "METAOPT_NUMBA"))}
     full.update(env)
@@ -166,8 +173,7 @@ def _python(code: str, env: dict[str, str], cwd: Path = ROOT) -> subprocess.Comp
 
 @pytest.mark.slow
 def test_the_pin_overrides_numba_settings_in_the_environment(tmp_path):
-    code = ("import json; from tests.test_repro import _kernel_digest as d; "
-            "from metaopt.problems.uav import numerics as n; "
+    code = (_DIGEST + "import json; from metaopt.problems.uav import numerics as n; "
             "print(json.dumps([n.numeric_settings()['numba']['target_cpu'], d('equal_step'), d('heading')]))")
     r = _python(code, {"NUMBA_CPU_NAME": "skylake-avx512", "NUMBA_CACHE_DIR": str(tmp_path)})
     assert r.returncode == 0, r.stderr
@@ -178,8 +184,8 @@ def test_the_pin_overrides_numba_settings_in_the_environment(tmp_path):
 def test_the_stored_bits_catch_a_lost_pin(tmp_path):
     """With the pin off, numba compiles for the host: on a CPU with FMA the kernels' bits change, which is
     what the stored digests are there to notice."""
-    code = ("import json; from tests.test_repro import _kernel_digest as d; "
-            "from metaopt.problems.uav import numerics as n; s = n.numeric_settings()['numba']; "
+    code = (_DIGEST + "import json; from metaopt.problems.uav import numerics as n; "
+            "s = n.numeric_settings()['numba']; "
             "print(json.dumps([s['pinned'], s['fma_contraction'], d('equal_step'), d('heading')]))")
     r = _python(code, {"METAOPT_NUMBA_CPU": "host", "NUMBA_CACHE_DIR": str(tmp_path)})
     assert r.returncode == 0, r.stderr
