@@ -104,6 +104,18 @@ class RecordingProxy:
         self.inner.evaluate = self.evaluate
         return self.inner
 
+    def for_optimizer(self, name: str):
+        """``(problem to pass, self)``: this proxy, or for an optimizer that accepts only its own kind of
+        problem (its ``check_problem`` refuses the proxy), the wrapped problem instrumented."""
+        import metaopt
+        from metaopt.core import ConfigError
+
+        try:
+            metaopt.make(name).check_problem(self)
+            return self, self
+        except ConfigError:
+            return self.instrument(), self
+
     @property
     def rows(self) -> int:
         return sum(len(b) for b in self.batches)

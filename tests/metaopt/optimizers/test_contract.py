@@ -76,12 +76,7 @@ def problem_for(name: str, preferred=Trap):
 def recorded(name: str, preferred=Trap, **kw):
     """``(problem to pass, proxy)``: the proxy itself, or for an optimizer that accepts only its own kind
     of problem, the problem with its evaluations recorded by the proxy."""
-    proxy = RecordingProxy(problem_for(name, preferred), **kw)
-    try:
-        metaopt.make(name).check_problem(proxy)
-        return proxy, proxy
-    except ConfigError:
-        return proxy.instrument(), proxy
+    return RecordingProxy(problem_for(name, preferred), **kw).for_optimizer(name)
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -49,12 +49,7 @@ def failing(name: str, every: bool = False):
 
         p = paper_t0()
     p.evaluate = FailingRows(p.evaluate, every)
-    proxy = RecordingProxy(p)
-    try:
-        metaopt.make(name).check_problem(proxy)
-        return proxy, proxy
-    except ConfigError:
-        return proxy.instrument(), proxy
+    return RecordingProxy(p).for_optimizer(name)
 
 
 @pytest.mark.parametrize("name", NAMES)
