@@ -12,8 +12,10 @@ tuning seeds belong here (100-149); the report seeds (1000 and up) are refused.
 
 The table: success rate and its 95 % Wilson interval, median time to success (s), whole-replan wall time
 (median and maximum, s, on this machine), the share of replans that flew a fallback manoeuvre, the share
-of checked plans that passed the escape check, and the seconds flown outside the airspace (all
-missions). ``--write-docs`` rewrites the generated block ``tune_planning`` of docs/algorithms.md.
+of checked plans that passed the escape check, the seconds flown outside the airspace (all
+missions), and the missions' mean estimated hit probability of their plans against the mean realised
+hit (the true enemies replayed over each plan's horizon). ``--write-docs`` rewrites the generated
+block ``tune_planning`` of docs/algorithms.md.
 """
 
 from __future__ import annotations
@@ -116,8 +118,9 @@ def table(rows: dict[tuple[str, str, int], dict[str, Any]], cells: list[str], op
     from metaopt.stats import wilson_interval
 
     lines = ["| cell | optimizer | missions | success | 95 % Wilson | median time to success (s) | "
-             "replan median (s) | replan max (s) | fallback share | escape pass share | s outside |",
-             "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|"]
+             "replan median (s) | replan max (s) | fallback share | escape pass share | s outside | "
+             "plans' mean hit probability: estimated / realised |",
+             "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---|"]
     for cell in cells:
         for opt in optimizers:
             got = [rows[(cell, opt, s)] for s in seeds if (cell, opt, s) in rows]
@@ -135,8 +138,18 @@ def table(rows: dict[tuple[str, str, int], dict[str, Any]], cells: list[str], op
                 f"| {max(r['replan_max_s'] for r in got):.3f} "
                 f"| {sum(r['fallbacks'] for r in got) / replans:.3f} "
                 f"| {(sum(r['escape_passes'] for r in got) / checks) if checks else math.nan:.3f} "
-                f"| {sum(r['seconds_outside_airspace'] for r in got):g} |")
+                f"| {sum(r['seconds_outside_airspace'] for r in got):g} | {_calibration(got)} |")
     return "\n".join(lines)
+
+
+def _calibration(got: list[dict[str, Any]]) -> str:
+    """The missions' mean of their plans' estimated hit probabilities against the mean realised hit
+    (``n/a`` where the plans carry no estimate: the other threat models)."""
+    est = [r.get("hit_probability_mean", math.nan) for r in got]
+    real = [r.get("realised_hit_mean", math.nan) for r in got]
+    if not all(math.isfinite(v) for v in est + real):
+        return "n/a"
+    return f"{statistics.fmean(est):.3f} / {statistics.fmean(real):.3f}"
 
 
 def failures(rows: dict[tuple[str, str, int], dict[str, Any]], cells: list[str], optimizers: list[str],
