@@ -9,12 +9,14 @@
 - The solving share: the jobs' own solve time (result.json's ``wall_s``) summed, over the sweep's
   core-seconds (wall x workers).
 - The mission study's job (IWPA on problem=paper): the share of the process's wall spent in the mission
-  (result.json's ``mission_wall_s``), with figures and without.
+  (result.json's ``mission_wall_s``), with figures and without; and the same job as a study runs it, a
+  sweep of --mission-jobs scenario seeds through the parallel launcher: the missions' share of the
+  sweep's core-seconds.
 
-``python benchmarks/bench_sweep.py [--jobs 100] [--workers 2] [--repeats 5] [--write-docs]``; --write-docs
-puts the tables into docs/performance.md between the bench_sweep markers, and the wall-time model built
-from them into docs/cluster.md between its markers. ``--model-only --write-docs`` rebuilds the model from
-the tables already in docs/performance.md, measuring nothing.
+``python benchmarks/bench_sweep.py [--jobs 100] [--workers 2] [--repeats 5] [--mission-jobs 20]
+[--write-docs]``; --write-docs puts the tables into docs/performance.md between the bench_sweep markers,
+and the wall-time model built from them into docs/cluster.md between its markers. ``--model-only
+--write-docs`` rebuilds the model from the tables already in docs/performance.md, measuring nothing.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ BLOCK, MODEL_BLOCK = "bench_sweep", "bench_sweep.model"  # the generated blocks 
 STUDY_JOBS = 400  # study_table1: 2 optimizers x 2 planning models x 100 scenario seeds
 JOB = ["+optimizer=de", "problem=sphere", "problem.dim=5", "budget.max_evaluations=1000"]
 MISSION = ["+optimizer=iwpa", "problem=paper"]
+MISSION_SEED = 100  # the mission sweep's first scenario seed (tuning seeds: this measures time, not outcomes)
 # Ray on loopback only (it would otherwise register the node under the first interface's address), and
 # a cluster of its own: no RAY_ADDRESS, so the sweep starts one.
 RAY_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_USAGE_STATS_ENABLED": "0"}
@@ -116,6 +119,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=100, help="jobs of each large sweep (default 100)")
     ap.add_argument("--workers", type=int, default=2, help="worker processes of parallel and ray (default 2)")
     ap.add_argument("--repeats", type=int, default=5, help="single runs per variant (default 5)")
+    ap.add_argument("--mission-jobs", type=int, default=20,
+                    help="scenario seeds of the mission sweep (default 20)")
     ap.add_argument("--no-ray", action="store_true", help="leave out the ray_cluster launcher")
     ap.add_argument("--write-docs", action="store_true",
                     help="write the tables into docs/performance.md and the model into docs/cluster.md")
@@ -128,8 +133,8 @@ def main() -> None:
         if args.write_docs:
             write_blocks({CLUSTER_DOC: {MODEL_BLOCK: "\n".join(model)}})
         return
-    if args.jobs <= args.workers or args.workers < 1 or args.repeats < 1:
-        sys.exit("bench_sweep: need --jobs > --workers >= 1 and --repeats >= 1")
+    if args.jobs <= args.workers or args.workers < 1 or args.repeats < 1 or args.mission_jobs < 1:
+        sys.exit("bench_sweep: need --jobs > --workers >= 1, --repeats >= 1 and --mission-jobs >= 1")
     ray = not args.no_ray and importlib.util.find_spec("hydra_plugins.hydra_ray_launcher") is not None
     lines: list[str] = []
 
@@ -203,6 +208,25 @@ def main() -> None:
             wall, _ = run([*MISSION, f"output.plots={str(plots).lower()}", f"hydra.run.dir={out}"], work)
             inside = json.loads((out / "result.json").read_text())["mission_wall_s"]
             emit(f"| {'on' if plots else 'off'} | {wall:.2f} | {inside:.2f} | {100 * inside / wall:.1f} % |")
+        emit()
+        k = args.mission_jobs
+        emit(f"### The mission study's jobs in a sweep: {k} scenario seeds through the parallel launcher")
+        emit()
+        emit("A study runs its missions as a sweep, whose workers keep their imports and compiled kernels "
+             "from job to job. Share: the jobs' missions (result.json's mission_wall_s, summed) over the "
+             "sweep's core-seconds (wall x workers), so start-up, each job's config and files and the "
+             "workers' idle ends all count against it. Figures are off, the sweeps' default.")
+        emit()
+        emit("| workers | jobs | wall (s) | missions (s, summed) | share of core-seconds |")
+        emit("|---:|---:|---:|---:|---:|")
+        folder = work / "mission_sweep"
+        wall, _ = run(["-m", *MISSION, f"scenario_seed=range({MISSION_SEED},{MISSION_SEED + k})", *joblib,
+                       f"hydra.sweep.dir={folder}"], work)
+        results = [json.loads(p.read_text()) for p in folder.glob("*/result.json")]
+        if len(results) != k:
+            sys.exit(f"bench_sweep: mission sweep: {len(results)} of {k} jobs wrote a result")
+        inside = sum(r["mission_wall_s"] for r in results)
+        emit(f"| {w} | {k} | {wall:.1f} | {inside:.1f} | {100 * inside / (wall * w):.1f} % |")
         emit()
         emit(f"Load average (1 min) at the end: {os.getloadavg()[0]:.1f}.")
 
