@@ -8,7 +8,7 @@ the study's equal evaluations (20 000 per replan) under candidate planning model
 Every mission is one line of the results file (JSON), keyed by cell, optimizer and scenario seed: an
 interrupted run picks up where it stopped, and ``--table`` prints the table from what is there without
 running anything. The optimizer's seed is the scenario seed, as in the study's experiments. Only
-tuning seeds belong here (100-149); the report seeds (1000 and up) are refused.
+tuning seeds belong here (100-999); the report seeds (1000 and up) are refused.
 
 The table: success rate and its 95 % Wilson interval, median time to success (s), whole-replan wall time
 (median and maximum, s, on this machine), the share of replans that flew a fallback manoeuvre, the share
@@ -36,12 +36,17 @@ DOC = ROOT / "docs" / "algorithms.md"
 # The planning model of problem=paper before issue 17 (robust disks grown for 10 s, predicted target,
 # 8 km horizon, equal steps, evasive fallback over 5 s): the baseline.
 BASELINE = {"threat_model": "robust", "robust_horizon_s": 10.0, "target_model": "predicted",
-            "horizon_m": 8000.0, "encoding": "equal_step", "fallback": "evasive", "fallback_horizon_s": 5.0}
+            "horizon_m": 8000.0, "encoding": "equal_step", "fallback": "evasive", "fallback_horizon_s": 5.0,
+            "threat_margin_m": 0.0}
+# The key AIRSPACE sets problems.uav.controls.AIRSPACE_SCALE_LEGS for the cell's missions: 50 legs (the
+# half width) is how the controls encoding weighed the airspace before the study's first round had shown
+# its losses along the walls; 1 leg is today's rule.
+AIRSPACE = "airspace_scale_legs"
 # The risk model as the issue's prototype had it (48 samples, 15 s, bound 0.1), in the controls encoding
 # (2 s commands, 18 s of them) with the escape fallback over 8 s.
 RISK = {**BASELINE, "threat_model": "risk", "encoding": "controls", "controls_step_s": 2.0,
         "fallback": "escape", "fallback_horizon_s": 8.0, "risk_samples": 48, "risk_horizon_s": 15.0,
-        "risk_bound": 0.1}
+        "risk_bound": 0.1, AIRSPACE: 50.0}
 # The same over a 25 s horizon (3 s commands, 27 s of them): the candidate default, and its neighbours.
 RISK25 = {**RISK, "risk_horizon_s": 25.0, "controls_step_s": 3.0}
 CELLS: dict[str, dict[str, Any]] = {
@@ -60,6 +65,12 @@ CELLS: dict[str, dict[str, Any]] = {
     "risk_h20": {**RISK, "risk_horizon_s": 20.0, "controls_step_s": 3.0},
     "risk_h30": {**RISK, "risk_horizon_s": 30.0, "controls_step_s": 3.0, "n_points": 10},
     "h15_margin_250": {**RISK, "threat_margin_m": 250.0},
+    # problem=paper after the first study: a 100 m margin on the threats, the airspace weighed per leg
+    "paper": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0},
+    "h15_margin_100": {**RISK, "threat_margin_m": 100.0},
+    "h15_airspace_leg": {**RISK, AIRSPACE: 1.0},
+    "paper_weight_30": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "risk_weight_s": 30.0},
+    "paper_fresh": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "fallback_samples": "fresh"},
 }
 OPTIMIZERS = {"iwpa": None, "de": 20_000}  # evaluations per replan (None: the optimizer's own end)
 
@@ -71,17 +82,19 @@ def parse_seeds(text: str) -> list[int]:
         lo, _, hi = part.partition("-")
         seeds.extend(range(int(lo), int(hi or lo) + 1))
     if any(s >= 1000 for s in seeds):
-        raise SystemExit("tune_planning: seeds >= 1000 are the report seeds; tune on 100-149")
+        raise SystemExit("tune_planning: seeds >= 1000 are the report seeds; tune on 100-999")
     return seeds
 
 
 def run_one(cell: str, optimizer: str, scenario_seed: int) -> dict[str, Any]:
     """One mission of ``cell`` with ``optimizer``; the figures of the table."""
-    from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+    from metaopt.problems.uav import Scenario, UavOnlinePathProblem, controls
 
     import metaopt
 
-    mission = UavOnlinePathProblem(Scenario.paper(), **CELLS[cell])
+    options = dict(CELLS[cell])
+    controls.AIRSPACE_SCALE_LEGS = options.pop(AIRSPACE, 1.0)  # a worker runs cells of either rule
+    mission = UavOnlinePathProblem(Scenario.paper(), **options)
     evals = OPTIMIZERS[optimizer]
     budget = metaopt.Budget(max_evaluations=evals) if evals else None
     t0 = time.perf_counter()

@@ -18,7 +18,8 @@ point is pinned: the path may go anywhere it can fly.
   UAV0 cannot be caught on the open plane, but it comes back from the walls: the bound stays finite
   and says where.
 - Constraints: every vertex inside the airspace and *viable* (a turn at the limit to one side keeps
-  the aircraft inside, see :mod:`.airspace`), normalised by the half width; and the threats under the
+  the aircraft inside, see :mod:`.airspace`), the distances outside summed over the vertices and over
+  :data:`AIRSPACE_SCALE_LEGS` legs' length; and the threats under the
   planning model, leg by leg as :mod:`.kernel_numpy` does (``static``, ``predicted``, ``robust``) or by
   the risk check of :mod:`.risk`. Threats are checked until the first whole second at which the target's
   prediction is in range (the mission would have ended).
@@ -46,6 +47,12 @@ from .risk import RiskSetting, ThreatSamples, check, compiled, fold, pack, polyl
 
 TAIL_CAP_S = 600.0  # the bound beyond the commands looks this far ahead of their end
 MAX_IMAGES = 16  # cells of the unfolded plane the bound considers
+# A vertex one leg's flight (200 m) outside, or non-viable by as much, weighs as much as the risk model's
+# violation of a plan that the samples hit for sure. Over the half width (10 km), as before, leaving the
+# square late in a plan was cheap, so under pressure the optimizers chose plans that dodge the threats by
+# flying out of the airspace, which the guidance never flies: the estimate then described a path that
+# could not be flown, and UAV0 met the threats along the wall.
+AIRSPACE_SCALE_LEGS = 1.0
 _MODE = {"static": STATIC, "predicted": MOVING, "robust": ROBUST, "risk": -1}
 
 
@@ -128,6 +135,7 @@ class ControlsProblem:
                           else np.zeros((len(t), 2)))
         self.threat_mode = _MODE[threat_model]
         leg = self.speed_m_s * self.step_s
+        self.airspace_scale_m = AIRSPACE_SCALE_LEGS * leg
         self.circle_radius_m, offset_deg = airspace.turn_circle(leg, self.max_turn_deg)
         times = np.arange(self.legs + 1)[:, None] * self.step_s
         self.target_track = np.ascontiguousarray(
@@ -140,6 +148,7 @@ class ControlsProblem:
             *self.target_velocity_m_s, self.range_m, self.speed_m_s, float(self.threat_mode), cap,
             # cosines and sines for the kernel, whose libm calls would follow the CPU
             *numerics.cos_sin_deg(self.heading_deg), *numerics.cos_sin_deg(offset_deg),
+            1.0 / self.airspace_scale_m,
         ])
         self.tail_cap_s = cap
         self.risk = risk
@@ -303,7 +312,7 @@ def evaluate_numpy(Y: NDArray[np.float64], p: ControlsProblem) -> tuple[NDArray[
     outside = np.hypot(np.maximum(np.abs(vx) - w, 0.0), np.maximum(np.abs(vy) - w, 0.0))
     circle = airspace.circle_excess_m(np.stack([vx, vy], axis=-1), np.degrees(psi), p.speed_m_s * step,
                                       p.max_turn_deg, w).min(axis=-1)
-    violation = ((outside + circle) / w).sum(axis=1)
+    violation = ((outside + circle) / p.airspace_scale_m).sum(axis=1)
     # the target's prediction, at the legs' ends
     t = np.arange(legs + 1) * step
     rx, ry = x[:, :legs + 1] - p.target_track[:, 0], y[:, :legs + 1] - p.target_track[:, 1]

@@ -25,7 +25,7 @@ from .kernel_numpy import GROUP, PRUNE_TOLERANCE_M, ROBUST
 
 # Slots of the controls kernel's packed parameters (see controls.ControlsProblem).
 (_X0, _Y0, _PSI0, _LEG, _STEP_S, _HOLD, _HALF, _CIRCLE_R, _CIRCLE_OFF, _TX, _TY, _TVX, _TVY, _RANGE,
- _SPEED, _MODE, _TAIL_CAP, _COS_PSI0, _SIN_PSI0, _COS_OFF, _SIN_OFF) = range(21)
+ _SPEED, _MODE, _TAIL_CAP, _COS_PSI0, _SIN_PSI0, _COS_OFF, _SIN_OFF, _INV_AIR) = range(22)
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
@@ -199,7 +199,7 @@ def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pr
     leg = prm[_LEG]
     step = prm[_STEP_S]
     half = prm[_HALF]
-    inv_half = 1.0 / half
+    inv_air = prm[_INV_AIR]  # over the airspace scale (see .controls)
     rc = prm[_CIRCLE_R]
     co = prm[_COS_OFF]  # computed by the caller: libm's cos and sin differ by CPU
     so = prm[_SIN_OFF]
@@ -252,7 +252,7 @@ def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pr
                 ry = y[i] + rc * (sn * co - cn * so)
                 el = max(abs(lx) + rc - half, 0.0) + max(abs(ly) + rc - half, 0.0)
                 er = max(abs(rx) + rc - half, 0.0) + max(abs(ry) + rc - half, 0.0)
-                viol[i] += (math.sqrt(ox * ox + oy * oy) + min(el, er)) * inv_half
+                viol[i] += (math.sqrt(ox * ox + oy * oy) + min(el, er)) * inv_air
             for i in range(n):
                 ux[i, lg + 1] = x[i]
                 uy[i, lg + 1] = y[i]

@@ -31,6 +31,7 @@ __all__ = ["OUTCOMES", "MissionResult", "PlanRecord", "UavOnlinePathProblem"]
 # The risk model's samples come from the run's seed sequence through this spawn key: a child the
 # per-replan spawning of the optimizer's streams (keys 0, 1, 2, ...) never reaches.
 RISK_SPAWN_KEY = 2**32
+CHECK_SPAWN_KEY = 2**32 + 1  # the fallback's own samples (fallback_samples=fresh)
 
 OUTCOMES = ("success", "shot_down", "timeout")
 
@@ -275,6 +276,7 @@ class _Flight:
         self.speeds = np.array([a.speed_m_s for a in sc.aircraft])
         self.plan_seeds = np.random.SeedSequence(seed)
         self.risk_seeds = np.random.SeedSequence(seed, spawn_key=(RISK_SPAWN_KEY,))
+        self.check_seeds = np.random.SeedSequence(seed, spawn_key=(CHECK_SPAWN_KEY,))
         self.enemy_rng = np.random.default_rng(np.random.SeedSequence(scenario_seed))
         self.turn_every = int(round(sc.turn_interval_s / self.dt))
         self.pos, self.vel = mission.initial_state()
@@ -343,9 +345,13 @@ class _Flight:
         flown, path, checked, passed = "plan", plan, False, False
         if pm.fallback != "none":
             check = problem
-            if pm.fallback_threat_model not in (None, problem.threat_model):
+            check_samples = samples
+            if samples is not None and pm.fallback_samples == "fresh":
+                check_samples = m.sample_threats(self.pos, self.vel, self.t,
+                                                 np.random.default_rng(self.check_seeds.spawn(1)[0]))
+            if pm.fallback_threat_model not in (None, problem.threat_model) or check_samples is not samples:
                 check = m.instance(self.pos, self.vel, self.heading[0], self.t, pm.fallback_threat_model,
-                                   samples=samples)
+                                   samples=check_samples)
             args = (check, plan, self.pos[0], float(self.heading[0]), self.speeds[0], m.max_turn_deg)
             if pm.fallback == "evasive":
                 flown, path = fallback.safest(*args, pm.fallback_horizon_s, self.dt)

@@ -111,6 +111,9 @@ class MissionOptions:
             raise ValueError(f"n_points={n!r}: must be a positive integer")
 
 
+FALLBACK_SAMPLES = ("same", "fresh")
+
+
 @dataclass(frozen=True)
 class PlanningModel:
     """How each plan sees the world (docs/problem.md section 10).
@@ -134,6 +137,9 @@ class PlanningModel:
         set of evasive manoeuvres over that window instead; or ``escape``: fly the plan only if, from
         where it leaves UAV0 after the control period, some escape manoeuvre stays clear for
         ``fallback_horizon_s`` seconds, else the manoeuvre least likely to be hit (see :mod:`.fallback`).
+    fallback_samples : under ``risk``, the futures the fallback checks against: ``same`` (the samples the
+        optimizer planned on) or ``fresh`` (a draw of the same size from a stream of their own, so that a
+        plan tuned to dodge the planning samples is judged on samples it never saw).
     threat_margin_m : added to every threat radius when planning (never when checking for a hit).
     robust_horizon_s : the ``robust`` model grows the disks up to this plan time only (``None``: always).
     warm_start : hand the optimizer the previous plan, carried over to the new state, as a starting
@@ -153,7 +159,8 @@ class PlanningModel:
     fallback: str = "escape"
     fallback_horizon_s: float = 8.0
     fallback_threat_model: str | None = None
-    threat_margin_m: float = 0.0
+    fallback_samples: str = "same"
+    threat_margin_m: float = 100.0
     robust_horizon_s: float | None = 10.0
     warm_start: bool = False
     controls_step_s: float = 2.0
@@ -169,6 +176,7 @@ class PlanningModel:
         if self.fallback_threat_model not in (None, *models.THREAT_MODELS):
             raise ValueError(f"fallback_threat_model={self.fallback_threat_model!r}: allowed values are "
                              f"{', '.join(models.THREAT_MODELS)} or null (the planning model)")
+        _choice("fallback_samples", self.fallback_samples, FALLBACK_SAMPLES)
         if self.horizon_m is not None and not (is_real(self.horizon_m) and 0 < self.horizon_m < math.inf):
             raise ValueError(f"horizon_m={self.horizon_m!r}: must be a positive number of metres or null")
         _positive("heading_step_m", self.heading_step_m, " (metres)")
@@ -200,13 +208,13 @@ class PlanningModel:
 # target's predicted intercept 8 km ahead, in equal steps, with the evasive fallback over 5 s.
 ROBUST_MODEL = PlanningModel(threat_model="robust", robust_horizon_s=10.0, target_model="predicted",
                              horizon_m=8000.0, encoding="equal_step", fallback="evasive",
-                             fallback_horizon_s=5.0)
+                             fallback_horizon_s=5.0, threat_margin_m=0.0)
 
 # The paper's planning model exactly (problem=paper_literal): threats held still, the target's current
 # position, all the way to it, in equal steps, flown as planned.
 PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None,
                             encoding="equal_step", fallback="none", fallback_horizon_s=10.0,
-                            robust_horizon_s=None)
+                            robust_horizon_s=None, threat_margin_m=0.0)
 
 
 def field_names(cls: type) -> tuple[str, ...]:

@@ -107,6 +107,19 @@ def test_a_plan_into_the_wall_is_infeasible_and_one_turning_in_time_is_not(kerne
     assert not q.evaluate(np.full((1, 9), 30.0)).feasible[0]
 
 
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_leaving_the_airspace_by_a_leg_weighs_as_much_as_a_sure_hit(kernel):
+    # Straight on from 8500 m at the east wall: after 8 legs (1600 m) UAV0 is 100 m outside, and every
+    # later leg 200 m further out. Leaving by one leg must cost at least 1 (the risk model's sure hit,
+    # p - bound + depth, is about 1 to 2), so no optimizer trades the airspace for a threat.
+    p = ControlsProblem((8500.0, 0.0), 0.0, (-9000.0, 0.0), (0.0, 0.0), (), 9, kernel=kernel)
+    x_m = 8500.0 + 200.0 * np.arange(1, 19)
+    outside_legs = np.maximum(x_m - HW, 0.0).sum() / 200.0
+    violation = p.evaluate(np.zeros((1, 9))).violation[0]
+    assert violation >= outside_legs > 1.0
+    assert p.airspace_scale_m == pytest.approx(200.0)
+
+
 @pytest.mark.parametrize("model", ["static", "predicted", "robust"])
 def test_numba_and_numpy_agree_under_every_deterministic_model(model):
     pytest.importorskip("numba")

@@ -280,6 +280,50 @@ def test_the_samples_follow_the_runs_seed_not_the_enemies():
     assert not np.array_equal(a, first_samples(6, 1))
 
 
+def test_the_default_plans_with_a_margin_and_the_hit_check_does_not():
+    # problem=paper plans 100 m clear of every disk; the samples carry the margin, the true radius stays
+    rec = Recorder()
+    default = UavOnlinePathProblem(Scenario.paper(), max_time_s=1)
+    default.run(rec, seed=5)
+    assert default.planning.threat_margin_m == 100.0
+    assert np.array_equal(rec.problems[0].risk[0].radius_m, [3100.0] * 3)
+    rec = Recorder()
+    UavOnlinePathProblem(Scenario.paper(), max_time_s=1, threat_margin_m=0.0).run(rec, seed=5)
+    assert np.array_equal(rec.problems[0].risk[0].radius_m, [3000.0] * 3)
+    assert [a.radius_m for a in Scenario.paper().threats] == [3000.0] * 3
+
+
+@pytest.mark.parametrize("choice", ["same", "fresh"])
+def test_the_fallback_checks_on_the_planning_samples_or_on_a_fresh_draw(monkeypatch, choice):
+    seen = []
+    real = fallback.escape
+
+    def spy(check, *args, **kwargs):
+        seen.append(check.risk[0].x_m)
+        return real(check, *args, **kwargs)
+
+    monkeypatch.setattr(fallback, "escape", spy)
+
+    def fly():
+        seen.clear()
+        rec = Recorder()
+        UavOnlinePathProblem(Scenario.paper(), max_time_s=2, fallback_samples=choice).run(rec, seed=5)
+        return [pr.risk[0].x_m for pr in rec.problems], list(seen)
+
+    planned, checked = fly()
+    assert len(planned) == len(checked) == 2
+    for a, b in zip(planned, checked, strict=True):
+        assert a.shape == b.shape and np.array_equal(a, b) == (choice == "same")
+    again, checked_again = fly()
+    assert all(np.array_equal(a, b) for a, b in zip(checked, checked_again, strict=True))  # reproducible
+    assert all(np.array_equal(a, b) for a, b in zip(planned, again, strict=True))  # the plans' own unchanged
+
+
+def test_an_unknown_fallback_sample_choice_is_refused():
+    with pytest.raises(ValueError, match="fallback_samples='new': allowed values are same, fresh"):
+        UavOnlinePathProblem(Scenario.paper(), fallback_samples="new")
+
+
 def test_hit_probability_and_realised_hit_are_recorded():
     res = UavOnlinePathProblem(Scenario.paper(), max_time_s=6, threat_model="risk").run(Recorder(), seed=1)
     assert all(0.0 <= p.hit_probability <= 1.0 for p in res.plans)
