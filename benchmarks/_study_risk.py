@@ -59,15 +59,29 @@ def _cornered(row: pd.Series) -> int:
     return int(np.argmin(flipped)) if not flipped.all() else int(flipped.size)
 
 
+def _wall_distance_m(row: pd.Series) -> float:
+    """UAV0's distance to the nearest wall of the airspace at its last recorded second (trajectory.csv)."""
+    from metaopt.problems.uav import Scenario
+
+    from metaopt.uav import run_files as mission_files
+
+    traj = mission_files.read_trajectory(job_dir(row) / "trajectory.csv")
+    last = traj[traj.aircraft == "uav0"].iloc[-1]
+    return Scenario.paper().half_width_m - max(abs(float(last.x)), abs(float(last.y)))
+
+
 def losses(df: pd.DataFrame, label: str) -> list[str]:
-    """The missions ``label`` lost, each with how many of its last replans found it cornered."""
+    """The missions ``label`` lost, each with how many of its last replans found it cornered and how far
+    from the nearest wall UAV0 was at the end."""
     g = df[(df.label == label) & (df.success != 1)].sort_values("scenario_seed")
     if g.empty:
         return [f"{label} lost no mission.", ""]
     items = ", ".join(f"{int(r.scenario_seed)} ({r.outcome} at {r.terminal_time_s:.0f} s, cornered for the "
-                      f"last {_cornered(r)} replans)" for _, r in g.iterrows())
+                      f"last {_cornered(r)} replans, {_wall_distance_m(r):.0f} m from a wall)"
+                      for _, r in g.iterrows())
     return [f"Missions {label} lost: {items}. Cornered: the plan's estimated hit probability at least 0.5 "
-            "and no escape manoeuvre passing, in every replan up to the hit.", ""]
+            "and no escape manoeuvre passing, in every replan up to the hit; the wall distance is UAV0's "
+            "at its last recorded second (the airspace is 20 km wide).", ""]
 
 
 def calibration(name: str) -> list[str]:
@@ -153,8 +167,10 @@ def risk_section(head_lines: list[str], ceiling: pd.DataFrame, headline: pd.Data
     return ["## Flying the odds (issue 17): the risk model on 200 report seeds", "",
             *head_lines,
             "`problem=paper` plans against the enemies' known turn distribution (the `risk` threat model: "
-            "48 sampled futures per threat, 15 s, hit probability <= 0.1), in the `controls` encoding, with "
-            "the escape fallback over 8 s (docs/algorithms.md says why this model). The lattice reference "
+            "48 sampled futures per threat, 15 s, hit probability <= 0.1, judged with a 100 m margin on "
+            "the threat disks), in the `controls` encoding (leaving the airspace weighed per 200 m leg), "
+            "with the escape fallback over 8 s (docs/algorithms.md says why this model and how its second "
+            "round was chosen). The lattice reference "
             "(`+optimizer=lattice`) enumerates the turn commands {-30, 0, 30} degrees a second per command "
             "exhaustively, on the same objective and constraint, and spends the rest of its budget refining "
             "around the best point.", "",

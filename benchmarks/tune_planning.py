@@ -3,7 +3,7 @@ the study's equal evaluations (20 000 per replan) under candidate planning model
 
     python benchmarks/tune_planning.py [--cells NAME,...] [--optimizers iwpa,de] [--seeds 100-149]
                                        [--jobs 2] [--out sweeps/tune_planning/results.jsonl] [--table]
-                                       [--write-docs]
+                                       [--write-docs [--block tune_planning]]
 
 Every mission is one line of the results file (JSON), keyed by cell, optimizer and scenario seed: an
 interrupted run picks up where it stopped, and ``--table`` prints the table from what is there without
@@ -15,7 +15,8 @@ The table: success rate and its 95 % Wilson interval, median time to success (s)
 of checked plans that passed the escape check, the seconds flown outside the airspace (all
 missions), and the missions' mean estimated hit probability of their plans against the mean realised
 hit (the true enemies replayed over each plan's horizon). ``--write-docs`` rewrites the generated
-block ``tune_planning`` of docs/algorithms.md.
+block ``--block`` (default ``tune_planning``, the first round; ``tune_planning.round2`` is the second)
+of docs/algorithms.md.
 """
 
 from __future__ import annotations
@@ -187,6 +188,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "tune_planning" / "results.jsonl")
     ap.add_argument("--table", action="store_true", help="print the table from the results file only")
     ap.add_argument("--write-docs", action="store_true")
+    ap.add_argument("--block", default="tune_planning", choices=["tune_planning", "tune_planning.round2"],
+                    help="the generated block of docs/algorithms.md that --write-docs rewrites")
     args = ap.parse_args(argv)
     cells = args.cells.split(",")
     optimizers = args.optimizers.split(",")
@@ -212,6 +215,9 @@ def main(argv: list[str] | None = None) -> None:
     print(text)
     print(failures(rows, cells, optimizers, seeds))
     if args.write_docs:
+        # the missions' package pins numba's target on import: imported here too, so that the machine line
+        # names the target the workers compiled for, not this process's host default
+        import metaopt.problems.uav  # noqa: F401
         from _pages import provenance, write_blocks
 
         cmd = ("python benchmarks/tune_planning.py --cells " + ",".join(cells) + f" --optimizers "
@@ -219,7 +225,7 @@ def main(argv: list[str] | None = None) -> None:
         block = (f"Scenario seeds {args.seeds} (tuning seeds). {provenance(cmd)} Wall times are this shared "
                  f"machine's, {args.jobs} mission(s) at a time.\n\n{text}\n\nMissions lost:\n\n"
                  f"{failures(rows, cells, optimizers, seeds) or '- none'}")
-        write_blocks({DOC: {"tune_planning": block}})
+        write_blocks({DOC: {args.block: block}})
     print(f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
 
