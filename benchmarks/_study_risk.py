@@ -8,11 +8,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from _study_page import RESULTS, figure
-from _study_tables import job_dir, med_iqr, paired_tests, regret_table, wilson
+from _study_tables import arm_label, fmt_p, job_dir, med_iqr, paired_tests, regret_table, wilson
 
-from metaopt.stats import mcnemar_detectable_difference, mcnemar_pairs_for_power
+from metaopt.stats import mcnemar_detectable_difference, mcnemar_exact, mcnemar_pairs_for_power
 
 HEADLINE = "iwpa (paper)"
+# The study's first round (problem=paper before the 100 m margin and the per-leg airspace), as its
+# reports recorded every mission in git: docs/results/NAME/tidy.csv at this commit.
+ROUND_ONE_COMMIT = "1292c01"
 
 
 def _regret(g: pd.DataFrame, ceiling: pd.DataFrame) -> np.ndarray:
@@ -82,6 +85,63 @@ def losses(df: pd.DataFrame, label: str) -> list[str]:
     return [f"Missions {label} lost: {items}. Cornered: the plan's estimated hit probability at least 0.5 "
             "and no escape manoeuvre passing, in every replan up to the hit; the wall distance is UAV0's "
             "at its last recorded second (the airspace is 20 km wide).", ""]
+
+
+def round_one() -> pd.DataFrame:
+    """Every mission of the first round (ok jobs, with a ``label``), read from the reports' tidy tables
+    as committed at :data:`ROUND_ONE_COMMIT`; empty when git or that commit is not there."""
+    import io
+    import subprocess
+
+    from _pages import ROOT
+
+    frames = []
+    for name in ("study_risk", "study_risk_budget"):
+        got = subprocess.run(["git", "show", f"{ROUND_ONE_COMMIT}:docs/results/{name}/tidy.csv"], cwd=ROOT,
+                             capture_output=True, text=True)
+        if got.returncode == 0:
+            frames.append(pd.read_csv(io.StringIO(got.stdout)))
+    if not frames:
+        return pd.DataFrame()
+    df = pd.concat(frames, ignore_index=True)
+    df = df[(df.status == "ok") & (df.optimizer != "ceiling")].copy()
+    df["label"] = df.apply(arm_label, axis=1)
+    return df.drop_duplicates(["label", "scenario_seed"])
+
+
+def against_round_one(now: pd.DataFrame, before: pd.DataFrame) -> list[str]:
+    """Per arm, this round against the first on the same seeds: successes, McNemar, time to success."""
+    if before.empty:
+        return [f"(the first round's tables at commit {ROUND_ONE_COMMIT} are not in this checkout)", ""]
+    lines = ["| arm | pairs | success: first round / now | won only now / only then | McNemar p | time to "
+             "success (s), median: first round / now | the same flight |", "|---|---:|---|---|---|---|---:|"]
+    flight = ["outcome", "terminal_time_s", "flown_length_m", "min_threat_clearance_m", "replans"]
+    for label, g in now.groupby("label", sort=False):
+        b = before[before.label == label].set_index("scenario_seed")
+        g = g.set_index("scenario_seed")
+        seeds = g.index.intersection(b.index)
+        if len(seeds) == 0:
+            continue
+        m = mcnemar_exact(g.success.loc[seeds].to_numpy(), b.success.loc[seeds].to_numpy())
+        t_now = g.loc[seeds][g.loc[seeds].success == 1].terminal_time_s
+        t_then = b.loc[seeds][b.loc[seeds].success == 1].terminal_time_s
+        k_now, k_then = int(g.success.loc[seeds].sum()), int(b.success.loc[seeds].sum())
+        lines.append(f"| {label} | {len(seeds)} | {k_then} / {k_now} | "
+                     f"{m.b} / {m.c} | {fmt_p(m.pvalue) if m.b + m.c else 'n/a (same outcomes)'} | "
+                     f"{np.median(t_then):.1f} / {np.median(t_now):.1f} | "
+                     f"{int((g.loc[seeds, flight] == b.loc[seeds, flight]).all(axis=1).sum())} |")
+    def cpus(df: pd.DataFrame) -> str:
+        return ", ".join(dict.fromkeys(df.get("machine_cpu_model", pd.Series(dtype=str)).astype(str))) or "?"
+
+    lines += ["", "The same flight: missions whose outcome, terminal time, flown length, closest approach to "
+              "a threat and number of replans are equal in both rounds, to the last digit of the tables. "
+              f"The first round ran on {cpus(before)}, this one on {cpus(now)}."]
+    return [*lines, "", f"The first round is the study as run at commit {ROUND_ONE_COMMIT}, before the "
+            "100 m margin and the per-leg airspace (docs/algorithms.md, \"Second round\"); its missions "
+            "are read from that commit's reports. Its losses on these seeds were examined to find the two "
+            "changes, so this comparison is not blind: it says what the changes did on the seeds that "
+            "showed the problem. `problem=paper_robust` did not change, so its row is a check that "
+            "nothing else did (and, across the two CPUs, of docs/reproducibility.md's promise).", ""]
 
 
 def calibration(name: str) -> list[str]:
@@ -194,6 +254,8 @@ def risk_section(head_lines: list[str], ceiling: pd.DataFrame, headline: pd.Data
             "Full report: [study_risk_budget](results/study_risk_budget/report.md).", "",
             *figure("study_risk_budget", "success_rate.png",
                     "success rate per arm with its Wilson 95 % interval"),
+            "### Against the first round", "",
+            *against_round_one(pd.concat([headline, both], ignore_index=True), round_one()),
             "### Calibration of the hit probability", "", *calibration("study_risk"),
             ]
 
