@@ -116,6 +116,7 @@ def against_round_one(now: pd.DataFrame, before: pd.DataFrame) -> list[str]:
     lines = ["| arm | pairs | success: first round / now | won only now / only then | McNemar p | time to "
              "success (s), median: first round / now | the same flight |", "|---|---:|---|---|---|---|---:|"]
     flight = ["outcome", "terminal_time_s", "flown_length_m", "min_threat_clearance_m", "replans"]
+    now = now.drop_duplicates(["label", "scenario_seed"])  # an arm may come in two of the page's tables
     for label, g in now.groupby("label", sort=False):
         b = before[before.label == label].set_index("scenario_seed")
         g = g.set_index("scenario_seed")

@@ -94,6 +94,8 @@ def missions(options: dict, seeds: list[int]) -> dict:
 
 
 def main() -> None:
+    # the missions' package pins numba's target on import; before the machine line, so that it names it
+    import metaopt.problems.uav  # noqa: F401
     from _pages import command, provenance, write_blocks
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -144,6 +144,10 @@ def main() -> None:
 
     command = " ".join(["python benchmarks/bench_sweep.py", *sys.argv[1:]]).replace(" --write-docs", "")
     # The machine may be shared: its load says how far the walls are from a quiet machine's.
+    # the mission jobs pin numba's target when they import the missions' package: imported here as well,
+    # so that the machine line names the target their kernels run on, not this process's host default
+    import metaopt.problems.uav.numerics  # noqa: F401
+
     emit(f"{machine_line()}; run on {datetime.date.today()}, `{command}`; "
          f"load average (1 min) {os.getloadavg()[0]:.1f} at the start.")
     emit()
