@@ -1,7 +1,7 @@
 """Start-up per job and the solving share of sweeps, side by side in one run (issue 20, item 5).
 
 - A single run of the small sphere job (fresh interpreter each time; median of --repeats), with its figures
-  and without.
+  (drawn by the figure worker, metaopt.app.figure_worker, and drawn in the run's own process) and without.
 - Sweeps of --jobs such jobs (one seed each) through each launcher: basic (one process), parallel (joblib,
   --workers processes) with figures on and off, and ray_cluster (a local Ray cluster started on demand by
   the sweep; needs the cluster extra). Each is also run with --workers jobs, and the two sizes give the
@@ -155,19 +155,24 @@ def main() -> None:
         work = Path(tmp)
         emit(f"### A single run: `python -m metaopt {' '.join(JOB)}`")
         emit()
-        emit(f"Fresh interpreter each time, median of {args.repeats} (min to max).")
+        emit(f"Fresh interpreter each time, median of {args.repeats} (min to max). CPU counts the figure "
+             "worker's too (the run waits for it).")
         emit()
         emit("| figures | wall (s) | CPU (s) | solving (s) |")
         emit("|---|---:|---:|---:|")
-        for plots in (True, False):
+        own = "on, in the run's own process (`METAOPT_FIGURE_WORKER=0`)"
+        variants = [("on", True, "1"), (own, True, "0"),
+                    ("off", False, "1")]
+        for label, plots, worker in variants:
             walls, cpus, solves = [], [], []
             for i in range(args.repeats):
-                out = work / f"single_{plots}_{i}"
-                w, c = run([*JOB, f"output.plots={str(plots).lower()}", f"hydra.run.dir={out}"], work)
+                out = work / f"single_{plots}_{worker}_{i}"
+                w, c = run([*JOB, f"output.plots={str(plots).lower()}", f"hydra.run.dir={out}"], work,
+                           {"METAOPT_FIGURE_WORKER": worker})
                 walls.append(w)
                 cpus.append(c)
                 solves.append(json.loads((out / "result.json").read_text())["wall_s"])
-            emit(f"| {'on' if plots else 'off'} | {statistics.median(walls):.2f} ({min(walls):.2f} to "
+            emit(f"| {label} | {statistics.median(walls):.2f} ({min(walls):.2f} to "
                  f"{max(walls):.2f}) | {statistics.median(cpus):.2f} | {statistics.median(solves):.4f} |")
         emit()
 
@@ -205,11 +210,16 @@ def main() -> None:
 
         emit(f"### The mission study's job: `python -m metaopt {' '.join(MISSION)}`")
         emit()
+        emit("Figures drawn in the job's own process (`METAOPT_FIGURE_WORKER=0`), as a sweep's jobs "
+             "draw them.")
+        emit()
         emit("| figures | process wall (s) | in the mission (s) | share |")
         emit("|---|---:|---:|---:|")
         for plots in (True, False):
             out = work / f"mission_{plots}"
-            wall, _ = run([*MISSION, f"output.plots={str(plots).lower()}", f"hydra.run.dir={out}"], work)
+            # drawn in the process, as a sweep's job draws them: the model's figures cost per job
+            wall, _ = run([*MISSION, f"output.plots={str(plots).lower()}", f"hydra.run.dir={out}"], work,
+                          {"METAOPT_FIGURE_WORKER": "0"})
             inside = json.loads((out / "result.json").read_text())["mission_wall_s"]
             emit(f"| {'on' if plots else 'off'} | {wall:.2f} | {inside:.2f} | {100 * inside / wall:.1f} % |")
         emit()

@@ -21,7 +21,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from metaopt.app import guard, launch, plugins, progress
+from metaopt.app import figure_worker, guard, launch, plugins, progress
 from metaopt.app.errors import cannot_write, one_line
 from metaopt.app.errors import fail as _fail
 from metaopt.app.job import Job, JobFailed, already_done, config_hash, write_error
@@ -121,6 +121,10 @@ def _overrides(argv: list[str]) -> list[str] | None:
     return None if any(a.startswith("-") for a in argv) else list(argv)
 
 
+def _plots_off(argv: list[str]) -> bool:
+    return any(a.replace(" ", "").lower() in ("output.plots=false", "++output.plots=false") for a in argv)
+
+
 def _is_multirun(argv: list[str]) -> bool:
     return any(a in ("-m", "--multirun") for a in argv)
 
@@ -208,6 +212,12 @@ def main() -> None:
         _fail(str(e))
     except ConfigError as e:  # a registration the registry refuses (a taken name)
         _fail(f"{plugins.PLUGINS_ENV}: {one_line(e)}")
+    argv = sys.argv[1:]
+    if not _is_multirun(argv) and _overrides(argv) is not None and not _plots_off(argv):
+        try:
+            figure_worker.start()  # imports matplotlib on the other core while the run composes and solves
+        except ValueError as e:
+            _fail(one_line(e))
     register_configs()
     sys.argv[1:] = _sweep_overrides(sys.argv[1:])
     argv = sys.argv[1:]
@@ -220,6 +230,9 @@ def main() -> None:
     else:
         plain = _overrides(argv)
         if plain is not None:
-            launch.run(plain, _task)
+            try:
+                launch.run(plain, _task)
+            finally:
+                figure_worker.stop()
             return
     _hydra_main()

@@ -162,7 +162,11 @@ def run_job(job: Job, out_dir: Path) -> dict[str, Any]:
     summary = job.task.run(job.optimizer, job.budget, job.seed, job.scenario_seed, out_dir,
                            {**job.meta, "machine": machine()})
     if job.output.plots:
-        job.task.draw(out_dir, job.output)
+        from metaopt.app import figure_worker
+
+        worker = figure_worker.take()  # a single run's second process, matplotlib already imported
+        if worker is None or worker.draw(out_dir, job.output) is None:
+            job.task.draw(out_dir, job.output)
     return summary
 
 

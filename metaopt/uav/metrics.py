@@ -11,7 +11,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from metaopt.problems.uav.mission import OUTCOMES
+from metaopt.problems.uav.records import OUTCOMES
 from metaopt.task import Metric, num, worst_unless
 
 __all__ = ["MISSION_METRICS", "OUTCOMES", "derive"]

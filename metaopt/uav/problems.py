@@ -16,22 +16,17 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from metaopt.problems.uav import (
-    PAPER_MODEL,
-    ROBUST_MODEL,
-    EqualStepProblem,
-    MissionOptions,
-    PlanningModel,
-    PlanOptions,
-    Scenario,
-    UavOnlinePathProblem,
-    paper_t0,
-)
+# the options only: the mission's modules load when a problem is built
+from metaopt.problems.uav.options import PAPER_MODEL, ROBUST_MODEL, MissionOptions, PlanningModel, PlanOptions
 from metaopt.registry import register_preset, register_problem
 from metaopt.uav.task import MissionTask
+
+if TYPE_CHECKING:
+    from metaopt.problems.uav import EqualStepProblem
 
 
 def _values(obj: object, cls: type) -> dict[str, object]:
@@ -48,6 +43,8 @@ class Paper(PlanOptions, PlanningModel, MissionOptions):  # fields: mission, mod
             part.__post_init__(self)  # type: ignore[arg-type]
 
     def build(self) -> MissionTask:
+        from metaopt.problems.uav import Scenario, UavOnlinePathProblem
+
         mission = UavOnlinePathProblem(Scenario.paper(), **_values(self, MissionOptions),
                                        planning=PlanningModel(**_values(self, PlanningModel)),
                                        **_values(self, PlanOptions))
@@ -72,6 +69,8 @@ class PaperT0(PlanOptions, _PlanSize):  # fields: n_points, then the plan option
     """The plan at t = 0 of the paper's mission (a static problem): its dimension and the plan options."""
 
     def build(self) -> EqualStepProblem:
+        from metaopt.problems.uav import paper_t0
+
         problem = paper_t0(n_points=self.n_points, **_values(self, PlanOptions))
         # compile (or load) the kernel now, so that it is not charged to the solve's wall time
         problem.evaluate(np.zeros((1, problem.dim)))

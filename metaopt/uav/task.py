@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from metaopt.core import Budget, Optimizer
-from metaopt.problems.uav import PlanningModel, PlanOptions, PlanRecord, UavOnlinePathProblem
+from metaopt.problems.uav.options import PlanningModel, PlanOptions
 from metaopt.registry import register_task
 from metaopt.task import Output, Task, num
 from metaopt.uav import metrics as mission_metrics
@@ -27,6 +27,7 @@ from metaopt.uav import metrics as mission_metrics
 if TYPE_CHECKING:
     import pandas as pd
 
+    from metaopt.problems.uav import PlanRecord, UavOnlinePathProblem
     from metaopt.run_files import Run
 
 log = logging.getLogger("metaopt")
@@ -132,7 +133,7 @@ class MissionTask(Task):
 
     @classmethod
     def save(cls, out_dir: Path, result: Any, problem: Any, meta: Mapping[str, Any]) -> dict[str, Any] | None:
-        from metaopt.problems.uav import MissionResult
+        from metaopt.problems.uav import MissionResult, UavOnlinePathProblem
         from metaopt.uav import run_files
 
         if not (isinstance(result, MissionResult) and isinstance(problem, UavOnlinePathProblem)):

@@ -12,14 +12,32 @@ Importing the package pins numba's compilation target first (:mod:`.numerics`), 
 function computes the same bits on every CPU.
 """
 
+from importlib import import_module
+from typing import Any
+
 from . import numerics  # noqa: F401  (first: before anything below compiles)
-from .controls import ControlsProblem
-from .mission import UavOnlinePathProblem
-from .options import PAPER_MODEL, ROBUST_MODEL, MissionOptions, PlanningModel, PlanOptions
-from .paper import paper_t0
-from .planning import EqualStepProblem, Evaluation
-from .records import MissionResult, PlanRecord
-from .scenario import Aircraft, Scenario
+
+# Each name from the module that defines it, imported on first use: a job that only reads a setting of
+# the package (the convex reference's, say, for a benchmark function's sweep) does not load the mission.
+_HOME = {
+    "ControlsProblem": "controls", "UavOnlinePathProblem": "mission", "PAPER_MODEL": "options",
+    "ROBUST_MODEL": "options", "MissionOptions": "options", "PlanningModel": "options",
+    "PlanOptions": "options", "paper_t0": "paper", "EqualStepProblem": "planning", "Evaluation": "planning",
+    "MissionResult": "records", "PlanRecord": "records", "Aircraft": "scenario", "Scenario": "scenario",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _HOME:
+        value = getattr(import_module(f"{__name__}.{_HOME[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_HOME})
+
 
 __all__ = [
     "Aircraft",

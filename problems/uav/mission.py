@@ -23,7 +23,7 @@ from .geometry import wrap_deg
 from .guidance import PursuitGuidance, distance_to_path
 from .options import MissionOptions, PlanningModel, PlanOptions, is_real
 from .planning import EqualStepProblem, HeadingProblem, PlanProblem
-from .records import MissionResult, PlanRecord
+from .records import OUTCOMES, MissionResult, PlanRecord
 from .scenario import Scenario
 from .simulation import Track, closest_approach, fly_straight, move_reflecting
 
@@ -33,7 +33,6 @@ __all__ = ["OUTCOMES", "MissionResult", "PlanRecord", "UavOnlinePathProblem"]
 RISK_SPAWN_KEY = 2**32
 CHECK_SPAWN_KEY = 2**32 + 1  # the fallback's own samples (fallback_samples=fresh)
 
-OUTCOMES = ("success", "shot_down", "timeout")
 
 
 class _Result(Protocol):
@@ -185,7 +184,8 @@ class UavOnlinePathProblem:
             return ControlsProblem(start, uav_heading_deg, positions_m[1], velocities_m_s[1], threats,
                                    self.n_points, hold_steps=self.controls_hold_steps,
                                    range_m=sc.uav.radius_m, step_s=sc.time_step_s,
-                                   risk_weight_s=pm.risk_weight_s, **options)
+                                   risk_weight_s=pm.risk_weight_s, wall_clearance_m=pm.wall_clearance_m,
+                                   wall_weight_s=pm.wall_weight_s, **options)
         end = models.plan_end(start, self.aim(positions_m, velocities_m_s), pm.horizon_m)
         if pm.encoding == "heading":
             return HeadingProblem(start, end, uav_heading_deg, threats, self.n_points,

@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+OUTCOMES = ("success", "shot_down", "timeout")  # how a mission ends
+
 
 @dataclass
 class PlanRecord:

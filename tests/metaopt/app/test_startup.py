@@ -95,3 +95,32 @@ def test_composing_once_writes_the_files_hydra_writes(tmp_path):
     a, b = (json.loads((runs[k] / "result.json").read_text()) for k in ("ours", "hydra"))
     assert a["x"] == b["x"] and a["objective"] == b["objective"]
     assert (runs["ours"] / "metaopt.log").read_text().count("\n") == (runs["hydra"] / "metaopt.log").read_text().count("\n")
+
+
+# Runs the command line, then says (at exit, in the run's own process) whether it imported matplotlib.
+PARENT_IMPORTS = """
+import atexit, sys
+atexit.register(lambda: print("PARENT_MATPLOTLIB", "matplotlib" in sys.modules, file=sys.stderr))
+sys.argv = ["metaopt", *sys.argv[1:]]
+from metaopt.app.cli import main
+main()
+"""
+
+
+def _run_drawn(out: Path, worker: str) -> str:
+    proc = subprocess.run([sys.executable, "-c", PARENT_IMPORTS, *SPHERE, f"hydra.run.dir={out}"], cwd=out.parent,
+                          env={**_env(), "METAOPT_FIGURE_WORKER": worker}, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return next(ln for ln in proc.stderr.splitlines() if ln.startswith("PARENT_MATPLOTLIB"))
+
+
+def test_a_single_run_draws_its_figures_in_the_worker_as_it_would_itself(tmp_path):
+    from metaopt.app import figure_worker
+
+    if figure_worker._cores() < 2 or sys.platform != "linux":
+        pytest.skip("one core: a single run draws in its own process")
+    assert _run_drawn(tmp_path / "own", "0") == "PARENT_MATPLOTLIB True"
+    assert _run_drawn(tmp_path / "worker", "1") == "PARENT_MATPLOTLIB False"  # drawn by the other process
+    own, worker = ((tmp_path / k / "convergence.png").read_bytes() for k in ("own", "worker"))
+    assert own == worker and own.startswith(b"\x89PNG")
