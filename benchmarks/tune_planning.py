@@ -38,7 +38,7 @@ DOC = ROOT / "docs" / "algorithms.md"
 # 8 km horizon, equal steps, evasive fallback over 5 s): the baseline.
 BASELINE = {"threat_model": "robust", "robust_horizon_s": 10.0, "target_model": "predicted",
             "horizon_m": 8000.0, "encoding": "equal_step", "fallback": "evasive", "fallback_horizon_s": 5.0,
-            "threat_margin_m": 0.0}
+            "threat_margin_m": 0.0, "wall_clearance_m": 0.0, "wall_weight_s": 0.0}
 # The key AIRSPACE sets problems.uav.controls.AIRSPACE_SCALE_LEGS for the cell's missions: 50 legs (the
 # half width) is how the controls encoding weighed the airspace before the study's first round had shown
 # its losses along the walls; 1 leg is today's rule.
@@ -72,6 +72,16 @@ CELLS: dict[str, dict[str, Any]] = {
     "h15_airspace_leg": {**RISK, AIRSPACE: 1.0},
     "paper_weight_30": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "risk_weight_s": 30.0},
     "paper_fresh": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "fallback_samples": "fresh"},
+    # round three: a cost for hugging the walls, where the first two rounds' losses were cornered
+    "paper_wall_2000_10": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 2000.0,
+                           "wall_weight_s": 10.0},
+    "paper_wall_3000_10": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 3000.0,
+                           "wall_weight_s": 10.0},
+    "paper_wall_3000_30": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 3000.0,
+                           "wall_weight_s": 30.0},
+    "paper_wall_4000_60": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 4000.0,
+                           "wall_weight_s": 60.0},
+    "paper_escape_16": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "fallback_horizon_s": 16.0},
 }
 OPTIMIZERS = {"iwpa": None, "de": 20_000}  # evaluations per replan (None: the optimizer's own end)
 

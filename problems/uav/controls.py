@@ -70,6 +70,8 @@ class ControlsProblem:
         :class:`.planning.PlanProblem` (``threat_model`` may also be ``risk``, with ``risk``).
     risk : ``(samples, setting)`` of :mod:`.risk` (world frame), for ``threat_model="risk"``.
     risk_weight_s : seconds added to the objective per unit of estimated hit probability (``risk``).
+    wall_clearance_m, wall_weight_s : seconds added to the objective for flying within
+        ``wall_clearance_m`` of a wall (:func:`wall_cost`, times ``wall_weight_s``; 0 turns it off).
     speed_m_s, step_s : UAV0's speed and the time step (one leg).
     half_width_m, max_turn_deg, kernel : the airspace, the turn limit per step, the kernel.
     **plan_options : the other :class:`.options.PlanOptions` fields, checked and otherwise unused (they
@@ -85,7 +87,7 @@ class ControlsProblem:
         threat_model: str = "static", speed_m_s: float = 200.0, step_s: float = 1.0,
         enemy_turns: EnemyTurnRule | None = None, robust_horizon_s: float | None = None,
         risk: tuple[ThreatSamples, RiskSetting] | None = None, risk_weight_s: float = 0.0,
-        half_width_m: float = 10_000.0,
+        wall_clearance_m: float = 0.0, wall_weight_s: float = 0.0, half_width_m: float = 10_000.0,
         max_turn_deg: float = PlanOptions.max_turn_deg, kernel: str = PlanOptions.kernel,
         **plan_options: Any,
     ) -> None:
@@ -153,6 +155,8 @@ class ControlsProblem:
         self.tail_cap_s = cap
         self.risk = risk
         self.risk_weight_s = float(risk_weight_s)
+        self.wall_clearance_m = float(wall_clearance_m)
+        self.wall_weight_s = float(wall_weight_s) if self.wall_clearance_m > 0 else 0.0
         self.risk_cells = risk[1].cells if risk is not None else 0
         self.risk_packed = pack(*risk, self.half_width_m) if risk is not None else None
         self.grid = max(self.legs, self.risk_cells) + 1
@@ -190,6 +194,10 @@ class ControlsProblem:
             violation = violation + extra
             if self.risk_weight_s:
                 objective = objective + self.risk_weight_s * prob
+        if self.wall_weight_s:
+            legs = slice(1, self.legs + 1)
+            hugging = wall_cost(ux[:, legs], uy[:, legs], self.half_width_m, self.wall_clearance_m)
+            objective = objective + self.wall_weight_s * hugging
         return objective, violation, prob
 
     def evaluate(self, Y: ArrayLike) -> Evaluation:
@@ -225,6 +233,19 @@ class ControlsProblem:
         return (f"ControlsProblem(start={self.start.tolist()}, heading_deg={self.heading_deg}, "
                 f"n_points={self.n_points}, hold_steps={self.hold_steps}, "
                 f"threat_model={self.threat_model!r})")
+
+
+def wall_cost(x_m: NDArray[np.float64], y_m: NDArray[np.float64], half_width_m: float,
+              clearance_m: float) -> NDArray[np.float64]:
+    """How much of a plan hugs the walls, in [0, 1]: the mean over its vertices ``(N, K)`` of
+    ``(1 - d / clearance_m)^2`` where d, the distance to the nearest wall, is below ``clearance_m``.
+
+    Why: the risk model looks 15 s ahead, and a plan that waits along a wall is safe for those 15 s
+    while the threats that drift towards it close every way out; the losses of the tuning seeds were
+    such traps (docs/algorithms.md). A plan away from the walls keeps turns to both sides open."""
+    d = half_width_m - np.maximum(np.abs(x_m), np.abs(y_m))
+    s = np.clip(1.0 - d / clearance_m, 0.0, 1.0)
+    return (s * s).mean(axis=1)
 
 
 def positions(Y: NDArray[np.float64], p: ControlsProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -149,6 +149,9 @@ class PlanningModel:
     risk_bound : the largest estimated hit probability a ``risk`` plan may have, in [0, 1).
     risk_weight_s : the controls encoding under ``risk`` adds this many seconds per unit of estimated hit
         probability to its objective (time), so that of two plans nearly as fast the safer wins.
+    wall_clearance_m, wall_weight_s : the controls encoding adds up to ``wall_weight_s`` seconds to a
+        plan's objective for flying within ``wall_clearance_m`` metres of a wall (0 turns it off; see
+        :func:`.controls.wall_cost`).
     """
 
     threat_model: str = "risk"
@@ -168,6 +171,8 @@ class PlanningModel:
     risk_horizon_s: float = 15.0
     risk_bound: float = 0.1
     risk_weight_s: float = 0.0
+    wall_clearance_m: float = 4000.0
+    wall_weight_s: float = 60.0
 
     def __post_init__(self) -> None:
         for name, allowed in (("threat_model", models.THREAT_MODELS), ("target_model", models.TARGET_MODELS),
@@ -202,19 +207,26 @@ class PlanningModel:
             raise ValueError(f"risk_bound={self.risk_bound!r}: must be a probability in [0, 1)")
         if not (is_real(self.risk_weight_s) and 0 <= self.risk_weight_s < math.inf):
             raise ValueError(f"risk_weight_s={self.risk_weight_s!r}: must be a finite number of seconds >= 0")
+        if not (is_real(self.wall_clearance_m) and 0 <= self.wall_clearance_m < math.inf):
+            raise ValueError(f"wall_clearance_m={self.wall_clearance_m!r}: must be a finite number of metres "
+                             ">= 0")
+        if not (is_real(self.wall_weight_s) and 0 <= self.wall_weight_s < math.inf):
+            raise ValueError(f"wall_weight_s={self.wall_weight_s!r}: must be a finite number of seconds >= 0")
 
 
 # The default before the risk model (problem=paper_robust): worst-case disks grown for 10 s, aimed at the
 # target's predicted intercept 8 km ahead, in equal steps, with the evasive fallback over 5 s.
 ROBUST_MODEL = PlanningModel(threat_model="robust", robust_horizon_s=10.0, target_model="predicted",
                              horizon_m=8000.0, encoding="equal_step", fallback="evasive",
-                             fallback_horizon_s=5.0, threat_margin_m=0.0)
+                             fallback_horizon_s=5.0, threat_margin_m=0.0, wall_clearance_m=0.0,
+                             wall_weight_s=0.0)
 
 # The paper's planning model exactly (problem=paper_literal): threats held still, the target's current
 # position, all the way to it, in equal steps, flown as planned.
 PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None,
                             encoding="equal_step", fallback="none", fallback_horizon_s=10.0,
-                            robust_horizon_s=None, threat_margin_m=0.0)
+                            robust_horizon_s=None, threat_margin_m=0.0, wall_clearance_m=0.0,
+                            wall_weight_s=0.0)
 
 
 def field_names(cls: type) -> tuple[str, ...]:

@@ -413,3 +413,38 @@ def test_the_risk_weight_adds_seconds_per_unit_of_hit_probability():
     np.testing.assert_allclose(b.evaluate(Y).objective, a.evaluate(Y).objective + 30.0 * p, rtol=1e-12)
     assert np.array_equal(b.evaluate(Y).violation, a.evaluate(Y).violation)
 
+
+
+def test_wall_cost_grows_to_one_at_the_wall():
+    from metaopt.problems.uav.controls import wall_cost
+
+    x = np.array([[0.0, 7000.0, 8500.0, 10_000.0]])
+    y = np.array([[0.0, 0.0, -2000.0, 9999.0]])
+    # distances to the nearest wall 10 000, 3000, 1500, 0 m, against a 3000 m clearance
+    np.testing.assert_allclose(wall_cost(x, y, 10_000.0, 3000.0), [(0 + 0 + 0.25 + 1.0) / 4])
+
+
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_the_wall_weight_adds_seconds_for_hugging_the_walls(kernel):
+    from metaopt.problems.uav.controls import wall_cost
+
+    problems = []
+    for weight in (0.0, 30.0):
+        m = UavOnlinePathProblem(Scenario.paper(), threat_model="risk", encoding="controls", kernel=kernel,
+                                 fallback="none", wall_clearance_m=3000.0, wall_weight_s=weight)
+        pos, vel = m.initial_state()  # from a corner: some candidates keep to the walls, others leave them
+        problems.append(m.instance(pos, vel, 45.0, 0.0,
+                                   samples=m.sample_threats(pos, vel, 0.0, np.random.default_rng(9))))
+    a, b = problems
+    Y = a.lower + np.random.default_rng(5).random((200, a.dim)) * (a.upper - a.lower)
+    path = a.waypoints(Y)[:, 1:]
+    hugging = wall_cost(path[..., 0], path[..., 1], 10_000.0, 3000.0)
+    assert hugging.min() < hugging.max() and hugging.max() > 0
+    np.testing.assert_allclose(b.evaluate(Y).objective, a.evaluate(Y).objective + 30.0 * hugging, rtol=1e-12)
+    assert np.array_equal(b.evaluate(Y).violation, a.evaluate(Y).violation)
+
+
+@pytest.mark.parametrize(("field", "value"), [("wall_clearance_m", -1.0), ("wall_weight_s", math.inf)])
+def test_wall_settings_refuse_bad_values(field, value):
+    with pytest.raises(ValueError, match=f"{field}={value!r}: must be a finite number"):
+        UavOnlinePathProblem(Scenario.paper(), **{field: value})
