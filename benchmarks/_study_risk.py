@@ -13,9 +13,13 @@ from _study_tables import arm_label, fmt_p, job_dir, med_iqr, paired_tests, regr
 from metaopt.stats import mcnemar_detectable_difference, mcnemar_exact, mcnemar_pairs_for_power
 
 HEADLINE = "iwpa (paper)"
-# The study's first round (problem=paper before the 100 m margin and the per-leg airspace), as its
-# reports recorded every mission in git: docs/results/NAME/tidy.csv at this commit.
-ROUND_ONE_COMMIT = "1292c01"
+# The study's earlier rounds, as their reports recorded every mission in git (docs/results/NAME/tidy.csv
+# at each commit): what changed in problem=paper after each.
+ROUNDS = {
+    "first": ("1292c01", "before the 100 m margin and the per-leg airspace (docs/algorithms.md, \"Second "
+                         "round\")"),
+    "second": ("2e5c15b", "before the cost for hugging the walls (docs/algorithms.md, \"Third round\")"),
+}
 
 
 def _regret(g: pd.DataFrame, ceiling: pd.DataFrame) -> np.ndarray:
@@ -87,9 +91,9 @@ def losses(df: pd.DataFrame, label: str) -> list[str]:
             "at its last recorded second (the airspace is 20 km wide).", ""]
 
 
-def round_one() -> pd.DataFrame:
-    """Every mission of the first round (ok jobs, with a ``label``), read from the reports' tidy tables
-    as committed at :data:`ROUND_ONE_COMMIT`; empty when git or that commit is not there."""
+def earlier_round(commit: str) -> pd.DataFrame:
+    """Every mission of an earlier round (ok jobs, with a ``label``), read from the reports' tidy tables
+    as committed at ``commit``; empty when git or that commit is not there."""
     import io
     import subprocess
 
@@ -97,7 +101,7 @@ def round_one() -> pd.DataFrame:
 
     frames = []
     for name in ("study_risk", "study_risk_budget"):
-        got = subprocess.run(["git", "show", f"{ROUND_ONE_COMMIT}:docs/results/{name}/tidy.csv"], cwd=ROOT,
+        got = subprocess.run(["git", "show", f"{commit}:docs/results/{name}/tidy.csv"], cwd=ROOT,
                              capture_output=True, text=True)
         if got.returncode == 0:
             frames.append(pd.read_csv(io.StringIO(got.stdout)))
@@ -109,12 +113,16 @@ def round_one() -> pd.DataFrame:
     return df.drop_duplicates(["label", "scenario_seed"])
 
 
-def against_round_one(now: pd.DataFrame, before: pd.DataFrame) -> list[str]:
-    """Per arm, this round against the first on the same seeds: successes, McNemar, time to success."""
+def against_round(name: str, now: pd.DataFrame) -> list[str]:
+    """Per arm, this round against the earlier round ``name`` (of :data:`ROUNDS`) on the same seeds:
+    successes, McNemar, time to success, identical flights."""
+    commit, changed = ROUNDS[name]
+    before = earlier_round(commit)
     if before.empty:
-        return [f"(the first round's tables at commit {ROUND_ONE_COMMIT} are not in this checkout)", ""]
-    lines = ["| arm | pairs | success: first round / now | won only now / only then | McNemar p | time to "
-             "success (s), median: first round / now | the same flight |", "|---|---:|---|---|---|---|---:|"]
+        return [f"(the {name} round's tables at commit {commit} are not in this checkout)", ""]
+    lines = [f"| arm | pairs | success: {name} round / now | won only now / only then | McNemar p | time to "
+             f"success (s), median: {name} round / now | the same flight |",
+             "|---|---:|---|---|---|---|---:|"]
     flight = ["outcome", "terminal_time_s", "flown_length_m", "min_threat_clearance_m", "replans"]
     now = now.drop_duplicates(["label", "scenario_seed"])  # an arm may come in two of the page's tables
     for label, g in now.groupby("label", sort=False):
@@ -136,13 +144,12 @@ def against_round_one(now: pd.DataFrame, before: pd.DataFrame) -> list[str]:
 
     lines += ["", "The same flight: missions whose outcome, terminal time, flown length, closest approach to "
               "a threat and number of replans are equal in both rounds, to the last digit of the tables. "
-              f"The first round ran on {cpus(before)}, this one on {cpus(now)}."]
-    return [*lines, "", f"The first round is the study as run at commit {ROUND_ONE_COMMIT}, before the "
-            "100 m margin and the per-leg airspace (docs/algorithms.md, \"Second round\"); its missions "
-            "are read from that commit's reports. Its losses on these seeds were examined to find the two "
-            "changes, so this comparison is not blind: it says what the changes did on the seeds that "
-            "showed the problem. `problem=paper_robust` did not change, so its row is a check that "
-            "nothing else did (and, across the two CPUs, of docs/reproducibility.md's promise).", ""]
+              f"The {name} round ran on {cpus(before)}, this one on {cpus(now)}."]
+    return [*lines, "", f"The {name} round is the study as run at commit {commit}, {changed}; its "
+            "missions are read from that commit's reports. The earlier rounds' losses on these seeds were "
+            "examined to find the changes, so this comparison is not blind: it says what the changes did "
+            "on the seeds that showed the problem. `problem=paper_robust` did not change, so its row is a "
+            "check that nothing else did (and, across CPUs, of docs/reproducibility.md's promise).", ""]
 
 
 def calibration(name: str) -> list[str]:
@@ -255,8 +262,9 @@ def risk_section(head_lines: list[str], ceiling: pd.DataFrame, headline: pd.Data
             "Full report: [study_risk_budget](results/study_risk_budget/report.md).", "",
             *figure("study_risk_budget", "success_rate.png",
                     "success rate per arm with its Wilson 95 % interval"),
-            "### Against the first round", "",
-            *against_round_one(pd.concat([headline, both], ignore_index=True), round_one()),
+            *[line for name in ROUNDS for line in (f"### Against the {name} round", "",
+                                                   *against_round(name, pd.concat([headline, both],
+                                                                                  ignore_index=True)))],
             "### Calibration of the hit probability", "", *calibration("study_risk"),
             ]
 

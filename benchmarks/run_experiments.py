@@ -158,9 +158,10 @@ def run_risk(launcher: str, run: bool = True) -> None:
     jobs = job_minutes([head, budget, lattice, robust], summary)
     top = header(minutes, commands, jobs, ceiling=True, run=run, seeds=(1000, 1200))
     at = next(i for i, line in enumerate(top) if line.startswith("- scenario seeds")) + 1
-    top.insert(at, "- not blind for the second round: the first round's lost missions on these seeds were "
-                   "read to find its two changes (the margin, the per-leg airspace; docs/algorithms.md), "
-                   "which were then chosen and measured on tuning seeds")
+    top.insert(at, "- not blind for the second and third rounds: the earlier rounds' lost missions on these "
+                   "seeds were read to find the changes (the margin and the per-leg airspace, then the cost "
+                   "for hugging the walls; docs/algorithms.md), which were then chosen and measured on "
+                   "tuning seeds")
     write_section("risk", risk_section(top, ceiling, headline, paired, robust, _bench_risk(), jobs))
 
 

@@ -15,7 +15,8 @@ The table: success rate and its 95 % Wilson interval, median time to success (s)
 of checked plans that passed the escape check, the seconds flown outside the airspace (all
 missions), and the missions' mean estimated hit probability of their plans against the mean realised
 hit (the true enemies replayed over each plan's horizon). ``--write-docs`` rewrites the generated
-block ``--block`` (default ``tune_planning``, the first round; ``tune_planning.round2`` is the second)
+block ``--block`` (default ``tune_planning``, the first round; ``tune_planning.round2`` and ``.round3`` are
+the second and third)
 of docs/algorithms.md.
 """
 
@@ -66,7 +67,7 @@ CELLS: dict[str, dict[str, Any]] = {
     "risk_h20": {**RISK, "risk_horizon_s": 20.0, "controls_step_s": 3.0},
     "risk_h30": {**RISK, "risk_horizon_s": 30.0, "controls_step_s": 3.0, "n_points": 10},
     "h15_margin_250": {**RISK, "threat_margin_m": 250.0},
-    # problem=paper after the first study: a 100 m margin on the threats, the airspace weighed per leg
+    # problem=paper of the second round: a 100 m margin on the threats, the airspace weighed per leg
     "paper": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0},
     "h15_margin_100": {**RISK, "threat_margin_m": 100.0},
     "h15_airspace_leg": {**RISK, AIRSPACE: 1.0},
@@ -198,7 +199,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "sweeps" / "tune_planning" / "results.jsonl")
     ap.add_argument("--table", action="store_true", help="print the table from the results file only")
     ap.add_argument("--write-docs", action="store_true")
-    ap.add_argument("--block", default="tune_planning", choices=["tune_planning", "tune_planning.round2"],
+    ap.add_argument("--block", default="tune_planning",
+                    choices=["tune_planning", "tune_planning.round2", "tune_planning.round3"],
                     help="the generated block of docs/algorithms.md that --write-docs rewrites")
     args = ap.parse_args(argv)
     cells = args.cells.split(",")
