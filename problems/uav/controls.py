@@ -43,7 +43,7 @@ from .kernel_numpy import MOVING, ROBUST, STATIC, _interp_rows
 from .models import THREAT_MODELS, EnemyTurnRule, deviation_tables
 from .options import KERNELS, PlanOptions
 from .planning import Evaluation, _finite_point, _positive
-from .risk import RiskSetting, ThreatSamples, check, compiled, fold, pack, polyline_grid
+from .risk import RiskSetting, ThreatSamples, check, compiled, counts_and_depth, fold, pack, polyline_grid
 
 TAIL_CAP_S = 600.0  # the bound beyond the commands looks this far ahead of their end
 MAX_IMAGES = 16  # cells of the unfolded plane the bound considers
@@ -180,15 +180,24 @@ class ControlsProblem:
         """Objective, violation and hit probability (NaN unless ``risk``) of a batch."""
         y = self._batch(Y)
         n = len(y)
+        prob = np.full(n, np.nan)
         if self._compiled is not None:
             ux, uy = np.empty((n, self.grid)), np.empty((n, self.grid))
             out = np.empty((2, n))
             self._compiled.controls_cost(y, self.threats, self._threat_vel, self.deviation, self.target_track,
                                          self.images, self.params, ux, uy, out)
-            objective, violation = out[0], out[1]
-        else:
-            objective, violation, ux, uy = evaluate_numpy(y, self)
-        prob = np.full(n, np.nan)
+            if self.risk_packed is None and not self.wall_weight_s:
+                return out[0], out[1], prob
+            # the risk and wall terms in one compiled call, rounding as the numpy lines below do
+            if self.risk_packed is not None:
+                counts, depth = counts_and_depth(ux, uy, self.risk_packed, self.risk_cells, self._compiled)
+                n_samples, bound = self.risk_packed[0].shape[2], self.risk_packed[-1][1]
+            else:
+                counts, depth, n_samples, bound = np.empty((n, 0)), np.empty(n), 1, 0.0
+            self._compiled.finish(out, counts, depth, n_samples, bound, self.risk_weight_s, ux, uy, self.legs,
+                                  self.half_width_m, self.wall_clearance_m or 1.0, self.wall_weight_s, prob)
+            return out[0], out[1], prob
+        objective, violation, ux, uy = evaluate_numpy(y, self)
         if self.risk_packed is not None:
             prob, extra = check(ux, uy, self.risk_packed, self.risk_cells, self._compiled)
             violation = violation + extra

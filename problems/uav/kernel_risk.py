@@ -315,3 +315,104 @@ def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pr
             y[i] += leg * s[i]
             ux[i, g] = x[i]
             uy[i, g] = y[i]
+
+
+# No fast-math here: these lines must round exactly as numpy's risk.combine and controls.wall_cost do
+# (numpy divides exactly and sums pairwise), so that the compiled path flies the same missions.
+@njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def finish(out, counts, depth, n_samples, bound, risk_weight, ux, uy, legs, half, clearance, wall_weight,
+           prob):  # pragma: no cover - compiled
+    """Add the risk and wall terms to the controls kernel's ``out`` ``(2, N)`` (objective, violation) in
+    place, and write the hit probability into ``prob`` ``(N,)``: the same arithmetic, in the same order,
+    as :func:`.risk.combine` on ``counts`` ``(N, J)`` and ``depth`` ``(N,)`` (skipped when J = 0) and
+    :func:`.controls.wall_cost` on the positions ``ux``, ``uy`` at steps 1..legs (skipped when
+    ``wall_weight`` is 0). One call instead of a dozen small numpy ones per batch."""
+    n = out.shape[1]
+    n_threats = counts.shape[1]
+    ns = float(n_samples)
+    s2 = np.empty(legs)
+    for i in range(n):
+        objective = out[0, i]
+        if n_threats:
+            q = 1.0
+            for j in range(n_threats):
+                q = q * (1.0 - counts[i, j] / ns)
+            p = 1.0 - q
+            prob[i] = p
+            out[1, i] = out[1, i] + (((p - bound) + depth[i]) if p > bound else 0.0)
+            if risk_weight:
+                objective = objective + risk_weight * p
+        if wall_weight:
+            for k in range(legs):
+                d = half - max(abs(ux[i, k + 1]), abs(uy[i, k + 1]))
+                s = min(max(1.0 - d / clearance, 0.0), 1.0)
+                s2[k] = s * s
+            objective = objective + wall_weight * ((0.0 + _pairwise_sum(s2, 0, legs)) / legs)
+        out[0, i] = objective
+
+
+@njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    # numpy's pairwise summation (umath loops, pairwise_sum): eight partial sums up to 128 terms, and
+    # beyond that the sum of two halves (the first a multiple of 8 long); the grouping decides the last
+    # bits, so it is copied exactly. numpy recurses; this walks the same tree with a stack, because numba
+    # segfaults loading a cached recursive function.
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    start = np.empty(64, dtype=np.int64)
+    size = np.empty(64, dtype=np.int64)
+    state = np.zeros(64, dtype=np.int64)  # 0: split me, 1: my left half is summed
+    left = np.empty(64)
+    start[0], size[0], state[0] = lo, n, 0
+    top = 0
+    value = 0.0
+    while True:
+        if state[top] == 0 and size[top] > 128:
+            half = size[top] // 2
+            half -= half % 8
+            state[top] = 1
+            top += 1
+            start[top], size[top], state[top] = start[top - 1], half, 0
+            continue
+        if state[top] == 0:
+            value = _block_sum(a, start[top], size[top])
+        top -= 1
+        # hand the value up: a left half waits for its right one, a right half completes its parent
+        while top >= 0 and state[top] == 2:
+            value = left[top] + value
+            top -= 1
+        if top < 0:
+            return value
+        half = size[top] // 2
+        half -= half % 8
+        left[top] = value
+        state[top] = 2
+        top += 1
+        start[top], size[top], state[top] = start[top - 1] + half, size[top - 1] - half, 0
+
+
+@njit(inline="always")
+def _block_sum(a, lo, n):  # pragma: no cover - compiled
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res

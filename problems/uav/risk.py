@@ -307,7 +307,14 @@ def check(ux: NDArray[np.float64], uy: NDArray[np.float64], packed: tuple[NDArra
     compiled kernel when given, else :func:`evaluate_numpy`."""
     if kernel is None:
         return evaluate_numpy(ux, uy, packed, cells)
+    return combine(*counts_and_depth(ux, uy, packed, cells, kernel), packed[0].shape[2], packed[-1][1])
+
+
+def counts_and_depth(ux: NDArray[np.float64], uy: NDArray[np.float64],
+                     packed: tuple[NDArray[np.float64], ...], cells: int,
+                     kernel: ModuleType) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The compiled risk pass: samples hit per threat ``(N, J)`` and the envelope depth ``(N,)``."""
     n = len(ux)
     counts, depth = np.empty((n, len(packed[5]))), np.empty(n)
     kernel.risk_pass(np.ascontiguousarray(ux), np.ascontiguousarray(uy), *packed, cells, counts, depth)
-    return combine(counts, depth, packed[0].shape[2], packed[-1][1])
+    return counts, depth

@@ -448,3 +448,46 @@ def test_the_wall_weight_adds_seconds_for_hugging_the_walls(kernel):
 def test_wall_settings_refuse_bad_values(field, value):
     with pytest.raises(ValueError, match=f"{field}={value!r}: must be a finite number"):
         UavOnlinePathProblem(Scenario.paper(), **{field: value})
+
+
+@pytest.mark.parametrize("wall_weight_s", [0.0, 60.0])
+@pytest.mark.parametrize("risk_weight_s", [0.0, 25.0])
+def test_the_compiled_finish_rounds_exactly_as_the_numpy_lines(wall_weight_s, risk_weight_s):
+    # kernel_risk.finish replaces risk.combine and controls.wall_cost on the compiled path; the missions
+    # stay the same only if every bit does (numpy sums pairwise, so the order is copied)
+    pytest.importorskip("numba")
+    from metaopt.problems.uav import risk
+    from metaopt.problems.uav.controls import wall_cost
+
+    m = UavOnlinePathProblem(Scenario.paper(), threat_model="risk", encoding="controls", kernel="numba",
+                             fallback="none", wall_clearance_m=4000.0, wall_weight_s=wall_weight_s,
+                             risk_weight_s=risk_weight_s)
+    pos, vel = m.initial_state()
+    for shift_m, t_s in ((0.0, 0.0), (3000.0, 13.0)):  # the corner, then amid the threats
+        at = pos + np.array([[shift_m, shift_m], [0, 0], [0, 0], [0, 0], [0, 0]])
+        p = m.instance(at, vel, 45.0, t_s, samples=m.sample_threats(at, vel, t_s, np.random.default_rng(3)))
+        rng = np.random.default_rng(4)
+        for n in (1, 7, 300):
+            Y = p.lower + rng.random((n, p.dim)) * (p.upper - p.lower)
+            ux, uy, out = np.empty((n, p.grid)), np.empty((n, p.grid)), np.empty((2, n))
+            p._compiled.controls_cost(Y, p.threats, p._threat_vel, p.deviation, p.target_track, p.images,
+                                      p.params, ux, uy, out)
+            prob, extra = risk.check(ux, uy, p.risk_packed, p.risk_cells, p._compiled)
+            objective = out[0] + risk_weight_s * prob if risk_weight_s else out[0]
+            if wall_weight_s:
+                objective = objective + wall_weight_s * wall_cost(ux[:, 1:p.legs + 1], uy[:, 1:p.legs + 1],
+                                                                  p.half_width_m, 4000.0)
+            got = p._run(Y)
+            assert np.array_equal(got[0], objective) and np.array_equal(got[1], out[1] + extra)
+            assert np.array_equal(got[2], prob)
+
+
+def test_the_compiled_pairwise_sum_is_numpys():
+    pytest.importorskip("numba")
+    from metaopt.problems.uav.kernel_risk import _pairwise_sum
+
+    rng = np.random.default_rng(6)
+    for n in (1, 7, 8, 9, 17, 18, 40, 128, 129, 300, 1000):
+        for _ in range(20):
+            a = rng.random(n) ** 3
+            assert _pairwise_sum(a, 0, n) + 0.0 == np.add.reduce(a[None, :], axis=1)[0]
