@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 RULES = ("feasibility", "death")
+_all, _min = np.logical_and.reduce, np.minimum.reduce
 
 
 class Ranking:
@@ -40,7 +41,9 @@ class Ranking:
         f = np.asarray(objective, dtype=float)
         v = np.asarray(violation, dtype=float)
         finite = np.isfinite(f)
-        if finite.all():
+        # the ufuncs' reductions called directly: the array methods' Python wrappers cost more than the
+        # reduction itself on a batch this small, and the ranking runs several times per batch
+        if _all(finite, axis=None):
             if self.rule == "death":
                 return np.where(v > 0.0, np.inf, f), np.zeros_like(f)
             return v, f
@@ -86,5 +89,5 @@ class Ranking:
     def best(self, objective: ArrayLike, violation: ArrayLike) -> int:
         """Index of the best candidate (the first among equals)."""
         k1, k2 = self.keys(objective, violation)
-        tied = np.flatnonzero(k1 == k1.min())
+        tied = np.flatnonzero(k1 == _min(k1, axis=None))
         return int(tied[np.argmin(k2[tied])])

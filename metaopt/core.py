@@ -21,6 +21,11 @@ from numpy.typing import NDArray
 
 from metaopt.constraints import Ranking
 
+try:  # np.clip's own ufunc, without the Python wrapper that checks its arguments on every call
+    from numpy._core.umath import clip as _clip
+except ImportError:  # numpy < 2
+    _clip = np.clip
+
 
 class ConfigError(ValueError):
     """A user-facing error in a parameter or input; its message is one line naming the bad value."""
@@ -266,7 +271,7 @@ class Evaluator:
                 return f, np.zeros(n)
             v = self._output_array(raw_v, "violation", n)
             # NaN fails the first comparison, +inf the second: the slow path runs only on a fault.
-            if not (v.min() >= 0.0 and v.max() < math.inf):
+            if not (np.minimum.reduce(v) >= 0.0 and np.maximum.reduce(v) < math.inf):
                 negative = np.flatnonzero(v < 0.0)
                 if negative.size:
                     i = int(negative[0])
@@ -335,7 +340,7 @@ class Evaluator:
 
     def clip(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         """Clip points to the box, in place, and return them."""
-        return np.clip(X, self.lower, self.upper, out=X)
+        return _clip(X, self.lower, self.upper, out=X)
 
     def uniform(self, rng: np.random.Generator, n: int) -> NDArray[np.float64]:
         """``n`` points uniform in the box, shape ``(n, dim)``."""
