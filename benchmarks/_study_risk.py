@@ -19,6 +19,8 @@ ROUNDS = {
     "first": ("1292c01", "before the 100 m margin and the per-leg airspace (docs/algorithms.md, \"Second "
                          "round\")"),
     "second": ("2e5c15b", "before the cost for hugging the walls (docs/algorithms.md, \"Third round\")"),
+    "third": ("1a55f23", "before the risk and wall terms moved into the compiled kernel (the same model and "
+                         "the same arithmetic, so every flight should be the same)"),
 }
 
 

@@ -1,5 +1,6 @@
-"""Tune the planning model on the tuning seeds (issue 17, item 7): missions of IWPA at Table 1 and of DE at
-the study's equal evaluations (20 000 per replan) under candidate planning models.
+"""Tune the planning model on the tuning seeds (issue 17, item 7): missions of IWPA at Table 1 and of DE (and
+the study's other optimizers) at the study's equal evaluations (20 000 per replan)
+under candidate planning models.
 
     python benchmarks/tune_planning.py [--cells NAME,...] [--optimizers iwpa,de] [--seeds 100-149]
                                        [--jobs 2] [--out sweeps/tune_planning/results.jsonl] [--table]
@@ -16,8 +17,7 @@ of checked plans that passed the escape check, the seconds flown outside the air
 missions), and the missions' mean estimated hit probability of their plans against the mean realised
 hit (the true enemies replayed over each plan's horizon). ``--write-docs`` rewrites the generated
 block ``--block`` (default ``tune_planning``, the first round; ``tune_planning.round2`` and ``.round3`` are
-the second and third)
-of docs/algorithms.md.
+the second and third, ``.round4`` and ``.round4_screen`` the fourth's two tables) of docs/algorithms.md.
 """
 
 from __future__ import annotations
@@ -83,8 +83,22 @@ CELLS: dict[str, dict[str, Any]] = {
     "paper_wall_4000_60": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 4000.0,
                            "wall_weight_s": 60.0},
     "paper_escape_16": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "fallback_horizon_s": 16.0},
+    # round four, screened on the tuning seeds that the study's other optimizers lost in the third round
+    "paper_wall_5000_120": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 5000.0,
+                            "wall_weight_s": 120.0},
+    "paper_wall_bound_0.05": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 4000.0,
+                              "wall_weight_s": 60.0, "risk_bound": 0.05},
 }
-OPTIMIZERS = {"iwpa": None, "de": 20_000}  # evaluations per replan (None: the optimizer's own end)
+# name: (registered optimizer, evaluations per replan (None: the optimizer's own end), its parameters)
+OPTIMIZERS: dict[str, tuple[str, int | None, dict[str, Any]]] = {
+    "iwpa": ("iwpa", None, {}),
+    "de": ("de", 20_000, {}),
+    # the study's other optimizers at its equal evaluations (fourth round); an entry with parameters,
+    # e.g. "ga_pop50": ("ga", 20_000, {"population_size": 50}), flies a variant under its own name
+    "wpa": ("wpa", 20_000, {}),
+    "pso": ("pso", 20_000, {}),
+    "ga": ("ga", 20_000, {}),
+}
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -107,10 +121,10 @@ def run_one(cell: str, optimizer: str, scenario_seed: int) -> dict[str, Any]:
     options = dict(CELLS[cell])
     controls.AIRSPACE_SCALE_LEGS = options.pop(AIRSPACE, 1.0)  # a worker runs cells of either rule
     mission = UavOnlinePathProblem(Scenario.paper(), **options)
-    evals = OPTIMIZERS[optimizer]
+    name, evals, params = OPTIMIZERS[optimizer]
     budget = metaopt.Budget(max_evaluations=evals) if evals else None
     t0 = time.perf_counter()
-    r = mission.run(metaopt.make(optimizer), budget, seed=scenario_seed, scenario_seed=scenario_seed)
+    r = mission.run(metaopt.make(name, **params), budget, seed=scenario_seed, scenario_seed=scenario_seed)
     replan = [p.replan_s for p in r.plans]
     return {
         "cell": cell, "optimizer": optimizer, "scenario_seed": scenario_seed, "outcome": r.outcome,
@@ -200,7 +214,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--table", action="store_true", help="print the table from the results file only")
     ap.add_argument("--write-docs", action="store_true")
     ap.add_argument("--block", default="tune_planning",
-                    choices=["tune_planning", "tune_planning.round2", "tune_planning.round3"],
+                    choices=["tune_planning", "tune_planning.round2", "tune_planning.round3",
+                             "tune_planning.round4", "tune_planning.round4_screen"],
                     help="the generated block of docs/algorithms.md that --write-docs rewrites")
     args = ap.parse_args(argv)
     cells = args.cells.split(",")

@@ -10,7 +10,9 @@ the samples, with the samples innermost and contiguous so the loop vectorises. T
 yields the depth term of the violation, so skipping cells changes no result.
 
 The controls kernel runs the candidates innermost (the loops vectorise across candidates) and writes
-UAV0's position at every second for the risk pass.
+UAV0's position at every second for the risk pass. :func:`finish` then adds the risk and wall terms in
+one call where numpy took a dozen small ones per batch (about 40 % of a batch of 100 went to them here),
+with numpy's rounding: no fast-math, and numpy's pairwise summation copied.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ def risk_pass(ux, uy, qx, qy, cx, cy, spread, radius, far2, gcx, gcy, gspread, t
     """Samples hit per threat ``(N, J)`` and the envelope depth summed over threats ``(N,)`` of UAV0's
     positions ``ux``, ``uy`` ``(N, >= cells + 1)`` at the grid instants, against the samples ``qx``,
     ``qy`` ``(J, >= cells + 1, S)`` (see :mod:`.risk`; :func:`.risk.combine` turns them into the
-    probability and the violation, in numpy, so that both kernels round alike)."""
+    probability and the violation, or :func:`finish` on the controls encoding's path, rounding alike)."""
     n = ux.shape[0]
     n_threats = qx.shape[0]
     n_samples = qx.shape[2]

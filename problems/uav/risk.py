@@ -245,7 +245,8 @@ def evaluate_numpy(ux: NDArray[np.float64], uy: NDArray[np.float64], packed: tup
 def combine(counts: NDArray, depth: NDArray, n_samples: int,
             bound: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Probability and violation from each threat's samples hit ``(N, J)`` and the envelope depth
-    ``(N,)``, in numpy for both kernels (so that they round alike)."""
+    ``(N,)``, in numpy for both kernels (so that they round alike; the controls encoding's compiled path
+    does the same in :func:`.kernel_risk.finish`, to the same bits)."""
     miss = 1.0 - np.asarray(counts, dtype=float) / n_samples
     p = 1.0 - np.prod(miss, axis=1)
     return p, np.where(p > bound, (p - bound) + depth, 0.0)
