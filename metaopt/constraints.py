@@ -25,7 +25,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 RULES = ("feasibility", "death")
+# The ufuncs themselves, for the ranking here and the evaluator's clip: the array methods' and np.clip's
+# Python wrappers cost more than the operation on a batch this small, and several run per batch.
 _all, _min = np.logical_and.reduce, np.minimum.reduce
+_clip = np._core.umath.clip if hasattr(np, "_core") else np.clip
 
 
 class Ranking:
@@ -41,8 +44,6 @@ class Ranking:
         f = np.asarray(objective, dtype=float)
         v = np.asarray(violation, dtype=float)
         finite = np.isfinite(f)
-        # the ufuncs' reductions called directly: the array methods' Python wrappers cost more than the
-        # reduction itself on a batch this small, and the ranking runs several times per batch
         if _all(finite, axis=None):
             if self.rule == "death":
                 return np.where(v > 0.0, np.inf, f), np.zeros_like(f)

@@ -19,12 +19,7 @@ from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from metaopt.constraints import Ranking
-
-try:  # np.clip's own ufunc, without the Python wrapper that checks its arguments on every call
-    from numpy._core.umath import clip as _clip
-except ImportError:  # numpy < 2
-    _clip = np.clip
+from metaopt.constraints import Ranking, _clip
 
 
 class ConfigError(ValueError):
