@@ -21,6 +21,7 @@ ROUNDS = {
     "second": ("2e5c15b", "before the cost for hugging the walls (docs/algorithms.md, \"Third round\")"),
     "third": ("1a55f23", "before the risk and wall terms moved into the compiled kernel (the same model and "
                          "the same arithmetic, so every flight should be the same)"),
+    "fourth": ("58f8061", "before the detour beyond the horizon (docs/algorithms.md, \"Fifth round\")"),
 }
 
 

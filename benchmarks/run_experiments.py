@@ -161,7 +161,8 @@ def run_risk(launcher: str, run: bool = True) -> None:
     top.insert(at, "- not blind for the second and third rounds: the earlier rounds' lost missions on these "
                    "seeds were read to find the changes (the margin and the per-leg airspace, then the cost "
                    "for hugging the walls; docs/algorithms.md), which were then chosen and measured on "
-                   "tuning seeds")
+                   "tuning seeds; the fifth round's change (the detour beyond the horizon) was found on a "
+                   "tuning seed's mission and chosen on tuning seeds only")
     write_section("risk", risk_section(top, ceiling, headline, paired, robust, _bench_risk(), jobs))
 
 

@@ -17,7 +17,8 @@ of checked plans that passed the escape check, the seconds flown outside the air
 missions), and the missions' mean estimated hit probability of their plans against the mean realised
 hit (the true enemies replayed over each plan's horizon). ``--write-docs`` rewrites the generated
 block ``--block`` (default ``tune_planning``, the first round; ``tune_planning.round2`` and ``.round3`` are
-the second and third, ``.round4`` and ``.round4_screen`` the fourth's two tables) of docs/algorithms.md.
+the second and third, ``.round4`` and ``.round4_screen`` the fourth's two tables, ``.round5`` and
+``.round5_screen`` the fifth's) of docs/algorithms.md.
 """
 
 from __future__ import annotations
@@ -88,6 +89,11 @@ CELLS: dict[str, dict[str, Any]] = {
                             "wall_weight_s": 120.0},
     "paper_wall_bound_0.05": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 4000.0,
                               "wall_weight_s": 60.0, "risk_bound": 0.05},
+    # round five: the bound beyond the commands pays for the threats in its way
+    "paper_detour_1": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 4000.0,
+                       "wall_weight_s": 60.0, "tail_detour_weight": 1.0},
+    "paper_detour_2": {**RISK, "threat_margin_m": 100.0, AIRSPACE: 1.0, "wall_clearance_m": 4000.0,
+                       "wall_weight_s": 60.0, "tail_detour_weight": 2.0},
 }
 # name: (registered optimizer, evaluations per replan (None: the optimizer's own end), its parameters)
 OPTIMIZERS: dict[str, tuple[str, int | None, dict[str, Any]]] = {
@@ -215,7 +221,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--write-docs", action="store_true")
     ap.add_argument("--block", default="tune_planning",
                     choices=["tune_planning", "tune_planning.round2", "tune_planning.round3",
-                             "tune_planning.round4", "tune_planning.round4_screen"],
+                             "tune_planning.round4", "tune_planning.round4_screen", "tune_planning.round5",
+                             "tune_planning.round5_screen"],
                     help="the generated block of docs/algorithms.md that --write-docs rewrites")
     args = ap.parse_args(argv)
     cells = args.cells.split(",")

@@ -16,7 +16,8 @@ point is pinned: the path may go anywhere it can fly.
   <= v tau, so no path from E can do it before ``min over the cells the line crosses of the smallest
   tau with |X + u tau - h(E)| = v tau + R`` (capped at :data:`TAIL_CAP_S`). A target twice as fast as
   UAV0 cannot be caught on the open plane, but it comes back from the walls: the bound stays finite
-  and says where.
+  and says where. With ``tail_detour_weight`` > 0 the bound also pays for the threats in its way
+  (:func:`tail_detour_m`), and is then no longer a lower bound but a cost-to-go that sees them.
 - Constraints: every vertex inside the airspace and *viable* (a turn at the limit to one side keeps
   the aircraft inside, see :mod:`.airspace`), the distances outside summed over the vertices and over
   :data:`AIRSPACE_SCALE_LEGS` legs' length; and the threats under the
@@ -72,6 +73,8 @@ class ControlsProblem:
     risk_weight_s : seconds added to the objective per unit of estimated hit probability (``risk``).
     wall_clearance_m, wall_weight_s : seconds added to the objective for flying within
         ``wall_clearance_m`` of a wall (:func:`wall_cost`, times ``wall_weight_s``; 0 turns it off).
+    tail_detour_weight : the objective beyond the commands adds this many times the seconds of
+        :func:`tail_detour_m` (0 turns it off: the admissible bound alone).
     speed_m_s, step_s : UAV0's speed and the time step (one leg).
     half_width_m, max_turn_deg, kernel : the airspace, the turn limit per step, the kernel.
     **plan_options : the other :class:`.options.PlanOptions` fields, checked and otherwise unused (they
@@ -87,7 +90,8 @@ class ControlsProblem:
         threat_model: str = "static", speed_m_s: float = 200.0, step_s: float = 1.0,
         enemy_turns: EnemyTurnRule | None = None, robust_horizon_s: float | None = None,
         risk: tuple[ThreatSamples, RiskSetting] | None = None, risk_weight_s: float = 0.0,
-        wall_clearance_m: float = 0.0, wall_weight_s: float = 0.0, half_width_m: float = 10_000.0,
+        wall_clearance_m: float = 0.0, wall_weight_s: float = 0.0, tail_detour_weight: float = 0.0,
+        half_width_m: float = 10_000.0,
         max_turn_deg: float = PlanOptions.max_turn_deg, kernel: str = PlanOptions.kernel,
         **plan_options: Any,
     ) -> None:
@@ -144,13 +148,16 @@ class ControlsProblem:
             fold(self.target_m + self.target_velocity_m_s * times, self.half_width_m))
         self.end_target_m = self.target_m + self.target_velocity_m_s * duration  # unfolded
         self.images, cap = mirror_images(self.end_target_m, self.target_velocity_m_s, self.half_width_m)
+        self.tail_detour_weight = float(tail_detour_weight) if len(t) else 0.0
+        if not (math.isfinite(self.tail_detour_weight) and self.tail_detour_weight >= 0.0):
+            raise ValueError(f"tail_detour_weight={tail_detour_weight!r}: must be a finite number >= 0")
         self.params = np.array([
             self.start[0], self.start[1], math.radians(self.heading_deg), leg, self.step_s, self.hold_steps,
             self.half_width_m, self.circle_radius_m, math.radians(offset_deg), *self.end_target_m,
             *self.target_velocity_m_s, self.range_m, self.speed_m_s, float(self.threat_mode), cap,
             # cosines and sines for the kernel, whose libm calls would follow the CPU
             *numerics.cos_sin_deg(self.heading_deg), *numerics.cos_sin_deg(offset_deg),
-            1.0 / self.airspace_scale_m,
+            1.0 / self.airspace_scale_m, self.tail_detour_weight / self.speed_m_s,
         ])
         self.tail_cap_s = cap
         self.risk = risk
@@ -257,6 +264,59 @@ def wall_cost(x_m: NDArray[np.float64], y_m: NDArray[np.float64], half_width_m: 
     return (s * s).mean(axis=1)
 
 
+def fold_with_sign(x: NDArray[np.float64],
+                   half_width_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`.risk.fold` of free-plane coordinates and the sign (+1 or -1) that folding gives a velocity
+    there (the reflecting motion's direction along that axis)."""
+    period = 4.0 * half_width_m
+    y = np.mod(x + half_width_m, period)
+    inside = y <= 2.0 * half_width_m
+    return np.where(inside, y - half_width_m, 3.0 * half_width_m - y), np.where(inside, 1.0, -1.0)
+
+
+def tail_detour_m(ex: NDArray[np.float64], ey: NDArray[np.float64], mx: NDArray[np.float64],
+                  my: NDArray[np.float64], flight_s: NDArray[np.float64], threats: NDArray[np.float64],
+                  velocities_m_s: NDArray[np.float64], end_s: float, half_width_m: float,
+                  speed_m_s: float) -> NDArray[np.float64]:
+    """Metres of detour around the threats on the flight that the tail bound assumes, ``(N,)``.
+
+    From the path's end ``(ex, ey)`` at plan time ``end_s``, UAV0 flies straight at ``speed_m_s`` for
+    ``flight_s`` seconds towards ``(mx, my)`` (the target's prediction where the bound meets it,
+    unfolded; folded here into the square). Each threat (rows ``(x, y, radius_m)`` at plan time 0, with
+    ``velocities_m_s``) flies straight on from its prediction at ``end_s``, reflected at the walls;
+    where the relative motion's closest approach h comes within the radius r, flying round it costs
+    the two legs over the point r - h aside instead of the chord: ``2 (sqrt(a^2 + (r - h)^2) - a)``,
+    ``a = sqrt(r^2 - h^2)`` (square roots only: libm's other functions differ by CPU). Summed over the
+    threats.
+
+    Why: the bound is admissible because it ignores the threats, so the fastest plans end where the
+    straight way on runs through a threat, and UAV0 waits at its edge for a way that never opens (the
+    tuning seeds' losses, docs/algorithms.md). A cost-to-go that sees the threats prefers the plan
+    ending with a clear way round them."""
+    cx_, sx = fold_with_sign(mx, half_width_m)
+    cy_, sy = fold_with_sign(my, half_width_m)
+    dx, dy = cx_ - ex, cy_ - ey
+    dist = np.hypot(dx, dy)
+    some = dist > 0.0
+    safe = np.where(some, dist, 1.0)
+    dirx, diry = speed_m_s * dx / safe, speed_m_s * dy / safe
+    extra = np.zeros(len(ex))
+    tiny = np.finfo(float).tiny
+    for (x0, y0, r), (vx, vy) in zip(threats, velocities_m_s, strict=True):
+        tx, tsx = fold_with_sign(np.array([x0 + vx * end_s]), half_width_m)
+        ty, tsy = fold_with_sign(np.array([y0 + vy * end_s]), half_width_m)
+        ax, ay = ex - tx[0], ey - ty[0]
+        wx, wy = dirx - tsx[0] * vx, diry - tsy[0] * vy
+        f = np.clip(-(ax * wx + ay * wy) / np.maximum(wx * wx + wy * wy, tiny), 0.0, flight_s)
+        h = np.hypot(ax + f * wx, ay + f * wy)
+        inside = some & (h < r)
+        hh = np.minimum(h, r)
+        a = np.sqrt(r * r - hh * hh)
+        d = r - hh
+        extra = extra + np.where(inside, 2.0 * (np.sqrt(a * a + d * d) - a), 0.0)
+    return extra
+
+
 def positions(Y: NDArray[np.float64], p: ControlsProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """UAV0's world positions ``(N, grid)`` at every time step: the commands' legs, then straight on."""
     turns = np.repeat(Y, p.hold_steps, axis=1)
@@ -354,11 +414,20 @@ def evaluate_numpy(Y: NDArray[np.float64], p: ControlsProblem) -> tuple[NDArray[
     found = np.where(hit.any(axis=1), first * step + tau[rows, first] * step, np.inf)
     end = legs * step
     bound = np.full(n, p.tail_cap_s)
+    met = np.zeros(n, dtype=bool)  # the bound meets the target's prediction (else it is the cap)
     for ox, sx, oy, sy in p.images:
         gap_x = p.end_target_m[0] - (ox + sx * x[:, legs])
         gap_y = p.end_target_m[1] - (oy + sy * y[:, legs])
-        bound = np.minimum(bound, intercept(gap_x, gap_y, p.target_velocity_m_s, p.speed_m_s, p.range_m))
-    objective = np.where(np.isfinite(found), found, end + bound)
+        tau = intercept(gap_x, gap_y, p.target_velocity_m_s, p.speed_m_s, p.range_m)
+        met |= tau < bound
+        bound = np.minimum(bound, tau)
+    tail = end + bound
+    if p.tail_detour_weight:
+        meet = p.end_target_m + np.where(met, bound, 0.0)[:, None] * p.target_velocity_m_s
+        extra = tail_detour_m(x[:, legs], y[:, legs], meet[:, 0], meet[:, 1], bound, p.threats,
+                              p._threat_vel, end, w, p.speed_m_s)
+        tail = tail + np.where(met, extra, 0.0) * (p.tail_detour_weight / p.speed_m_s)
+    objective = np.where(np.isfinite(found), found, tail)
     if p.threat_mode >= 0 and len(p.threats):
         in_range = rx * rx + ry * ry <= reach2  # (N, legs + 1) at the whole steps
         counted = ~np.logical_or.accumulate(in_range, axis=1)[:, :legs]  # leg l: none of 0..l in range

@@ -27,7 +27,7 @@ from .kernel_numpy import GROUP, PRUNE_TOLERANCE_M, ROBUST
 
 # Slots of the controls kernel's packed parameters (see controls.ControlsProblem).
 (_X0, _Y0, _PSI0, _LEG, _STEP_S, _HOLD, _HALF, _CIRCLE_R, _CIRCLE_OFF, _TX, _TY, _TVX, _TVY, _RANGE,
- _SPEED, _MODE, _TAIL_CAP, _COS_PSI0, _SIN_PSI0, _COS_OFF, _SIN_OFF, _INV_AIR) = range(22)
+ _SPEED, _MODE, _TAIL_CAP, _COS_PSI0, _SIN_PSI0, _COS_OFF, _SIN_OFF, _INV_AIR, _DETOUR) = range(23)
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
@@ -188,6 +188,47 @@ def _intercept(dx, dy, tvx, tvy, speed, reach):  # pragma: no cover - compiled
     return best
 
 
+@njit(inline="always", fastmath=_FASTMATH)
+def _fold_with_sign(x, half):  # pragma: no cover - compiled
+    # controls.fold_with_sign of one coordinate
+    y = (x + half) % (4.0 * half)
+    if y <= 2.0 * half:
+        return y - half, 1.0
+    return 3.0 * half - y, -1.0
+
+
+@njit(fastmath=_FASTMATH)
+def _tail_detour(ex, ey, mx, my, flight_s, threats, vel, end, half, speed):  # pragma: no cover - compiled
+    # controls.tail_detour_m of one candidate
+    cx, _ = _fold_with_sign(mx, half)
+    cy, _ = _fold_with_sign(my, half)
+    dx = cx - ex
+    dy = cy - ey
+    dist = math.sqrt(dx * dx + dy * dy)
+    if not dist > 0.0:
+        return 0.0
+    dirx = speed * dx / dist
+    diry = speed * dy / dist
+    extra = 0.0
+    for j in range(threats.shape[0]):
+        r = threats[j, 2]
+        tx, tsx = _fold_with_sign(threats[j, 0] + vel[j, 0] * end, half)
+        ty, tsy = _fold_with_sign(threats[j, 1] + vel[j, 1] * end, half)
+        ax = ex - tx
+        ay = ey - ty
+        wx = dirx - tsx * vel[j, 0]
+        wy = diry - tsy * vel[j, 1]
+        f = min(max(-(ax * wx + ay * wy) / max(wx * wx + wy * wy, _TINY), 0.0), flight_s)
+        fx = ax + f * wx
+        fy = ay + f * wy
+        h = math.sqrt(fx * fx + fy * fy)
+        if h < r:
+            a = math.sqrt(r * r - h * h)
+            d = r - h
+            extra += 2.0 * (math.sqrt(a * a + d * d) - a)
+    return extra
+
+
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath=_FASTMATH)
 def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pragma: no cover - compiled
     """Objective (seconds until the target is in range) and violation of turn commands ``Y`` ``(N, m)``
@@ -300,14 +341,21 @@ def controls_cost(Y, threats, vel, dev, target, images, prm, ux, uy, out):  # pr
                 counted[i] = counted[i] if ex * ex + ey * ey > reach2 else 0.0
     end = legs * step
     cap = prm[_TAIL_CAP]
+    detour = prm[_DETOUR]  # the weight over the speed: seconds per metre of detour
     for i in range(n):
         if found[i] == math.inf:
             best = cap
+            met = False
             for k in range(images.shape[0]):
                 hx = images[k, 0] + images[k, 1] * x[i]
                 hy = images[k, 2] + images[k, 3] * y[i]
-                best = min(best, _intercept(tx - hx, ty - hy, tvx, tvy, speed, reach))
+                tau = _intercept(tx - hx, ty - hy, tvx, tvy, speed, reach)
+                met = met or tau < best
+                best = min(best, tau)
             found[i] = end + best
+            if detour > 0.0 and met:
+                found[i] += detour * _tail_detour(x[i], y[i], tx + tvx * best, ty + tvy * best, best, threats,
+                                                  vel, end, half, speed)
         out[0, i] = found[i]
         out[1, i] = viol[i]
     # positions past the commands (a risk horizon longer than them): straight on

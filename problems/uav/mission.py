@@ -185,7 +185,8 @@ class UavOnlinePathProblem:
                                    self.n_points, hold_steps=self.controls_hold_steps,
                                    range_m=sc.uav.radius_m, step_s=sc.time_step_s,
                                    risk_weight_s=pm.risk_weight_s, wall_clearance_m=pm.wall_clearance_m,
-                                   wall_weight_s=pm.wall_weight_s, **options)
+                                   wall_weight_s=pm.wall_weight_s,
+                                   tail_detour_weight=pm.tail_detour_weight, **options)
         end = models.plan_end(start, self.aim(positions_m, velocities_m_s), pm.horizon_m)
         if pm.encoding == "heading":
             return HeadingProblem(start, end, uav_heading_deg, threats, self.n_points,

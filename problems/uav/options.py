@@ -152,6 +152,9 @@ class PlanningModel:
     wall_clearance_m, wall_weight_s : the controls encoding adds up to ``wall_weight_s`` seconds to a
         plan's objective for flying within ``wall_clearance_m`` metres of a wall (0 turns it off; see
         :func:`.controls.wall_cost`).
+    tail_detour_weight : the controls encoding's objective beyond its commands (the bound from the path's
+        end) adds this many times the seconds of detour round the threats in the bound's way (0: the
+        admissible bound alone; see :func:`.controls.tail_detour_m`).
     """
 
     threat_model: str = "risk"
@@ -173,6 +176,7 @@ class PlanningModel:
     risk_weight_s: float = 0.0
     wall_clearance_m: float = 4000.0
     wall_weight_s: float = 60.0
+    tail_detour_weight: float = 1.0
 
     def __post_init__(self) -> None:
         for name, allowed in (("threat_model", models.THREAT_MODELS), ("target_model", models.TARGET_MODELS),
@@ -212,6 +216,8 @@ class PlanningModel:
                              ">= 0")
         if not (is_real(self.wall_weight_s) and 0 <= self.wall_weight_s < math.inf):
             raise ValueError(f"wall_weight_s={self.wall_weight_s!r}: must be a finite number of seconds >= 0")
+        if not (is_real(self.tail_detour_weight) and 0 <= self.tail_detour_weight < math.inf):
+            raise ValueError(f"tail_detour_weight={self.tail_detour_weight!r}: must be a finite number >= 0")
 
 
 # The default before the risk model (problem=paper_robust): worst-case disks grown for 10 s, aimed at the
@@ -219,14 +225,14 @@ class PlanningModel:
 ROBUST_MODEL = PlanningModel(threat_model="robust", robust_horizon_s=10.0, target_model="predicted",
                              horizon_m=8000.0, encoding="equal_step", fallback="evasive",
                              fallback_horizon_s=5.0, threat_margin_m=0.0, wall_clearance_m=0.0,
-                             wall_weight_s=0.0)
+                             wall_weight_s=0.0, tail_detour_weight=0.0)
 
 # The paper's planning model exactly (problem=paper_literal): threats held still, the target's current
 # position, all the way to it, in equal steps, flown as planned.
 PAPER_MODEL = PlanningModel(threat_model="static", target_model="current", horizon_m=None,
                             encoding="equal_step", fallback="none", fallback_horizon_s=10.0,
                             robust_horizon_s=None, threat_margin_m=0.0, wall_clearance_m=0.0,
-                            wall_weight_s=0.0)
+                            wall_weight_s=0.0, tail_detour_weight=0.0)
 
 
 def field_names(cls: type) -> tuple[str, ...]:

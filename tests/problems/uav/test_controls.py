@@ -120,10 +120,11 @@ def test_leaving_the_airspace_by_a_leg_weighs_as_much_as_a_sure_hit(kernel):
     assert p.airspace_scale_m == pytest.approx(200.0)
 
 
+@pytest.mark.parametrize("detour", [0.0, 1.5])
 @pytest.mark.parametrize("model", ["static", "predicted", "robust"])
-def test_numba_and_numpy_agree_under_every_deterministic_model(model):
+def test_numba_and_numpy_agree_under_every_deterministic_model(model, detour):
     pytest.importorskip("numba")
-    kw = {"threat_velocities_m_s": VEL, "threat_model": model}
+    kw = {"threat_velocities_m_s": VEL, "threat_model": model, "tail_detour_weight": detour}
     a = ControlsProblem((-4000.0, -4000.0), 45.0, (9000, 9000), (-282.8, -282.8), THREATS, 9, kernel="numpy", **kw)
     b = ControlsProblem((-4000.0, -4000.0), 45.0, (9000, 9000), (-282.8, -282.8), THREATS, 9, kernel="numba", **kw)
     Y = np.random.default_rng(1).uniform(-30, 30, (3000, 9))
@@ -235,3 +236,46 @@ def test_the_reported_mission_no_longer_leaves_the_airspace():
                              horizon_m=8000.0)
     res = m.run(metaopt.make("wpa"), None, seed=2, scenario_seed=2)
     assert res.seconds_outside_airspace == 0.0
+
+
+# UAV0 from (-9000, 0) heading east, the target at rest at (9000, 0): the commands end at (-5400, 0) at 18 s
+# and the bound flies on east for 47 s, to (4000, 0). A disk of 1000 m whose centre the flight passes at h
+# costs 2 (sqrt(a^2 + (r - h)^2) - a), a = sqrt(r^2 - h^2), metres: 2 r (sqrt(2) - 1) at h = 0.
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+@pytest.mark.parametrize(("threat", "velocity", "detour_m"), [
+    ((2000.0, 0.0), (0.0, 0.0), 2000.0 * (math.sqrt(2.0) - 1.0)),  # at rest, on the way
+    ((2000.0, 500.0), (0.0, 0.0), 2.0 * (1000.0 - math.sqrt(750_000.0))),  # 500 m aside
+    ((2000.0, 1500.0), (0.0, 0.0), 0.0),  # clear of the way
+    ((6000.0, 0.0), (-100.0, 0.0), 2000.0 * (math.sqrt(2.0) - 1.0)),  # head on, met at 32 s of the 47
+    ((2000.0, -5500.0), (0.0, 100.0), 2000.0 * (math.sqrt(2.0) - 1.0)),  # crossing: at (2000, 0) at 55 s
+    ((2000.0, 5500.0), (0.0, 100.0), 0.0),  # crossing the other way: far ahead of UAV0
+    ((5500.0, 0.0), (0.0, 0.0), 0.0),  # beyond where the bound's flight ends (5000 m short of the target)
+])
+def test_the_tail_detour_by_hand(kernel, threat, velocity, detour_m):
+    if kernel == "numba":
+        pytest.importorskip("numba")
+    kw = {"threat_velocities_m_s": [velocity], "threat_model": "predicted", "kernel": kernel}
+    free = plan(threats=[(*threat, 1000.0)], **kw)
+    seen = plan(threats=[(*threat, 1000.0)], tail_detour_weight=2.0, **kw)
+    straight = np.zeros((1, 9))
+    assert free.evaluate(straight).objective[0] == pytest.approx(65.0)
+    assert seen.evaluate(straight).objective[0] == pytest.approx(65.0 + 2.0 * detour_m / 200.0, abs=1e-9)
+    np.testing.assert_array_equal(seen.evaluate(straight).violation, free.evaluate(straight).violation)
+
+
+def test_the_tail_detour_folds_the_threats_at_the_walls():
+    from metaopt.problems.uav.controls import fold_with_sign
+
+    x = np.linspace(-45_000.0, 45_000.0, 9001)
+    folded, sign = fold_with_sign(x, HW)
+    np.testing.assert_array_equal(folded, fold(x, HW))
+    step = fold(x + 1.0, HW) - folded  # the folded motion of a unit step, away from the walls
+    away = np.abs(np.abs(folded) - HW) > 2.0
+    np.testing.assert_allclose(step[away], sign[away], atol=1e-6)
+
+
+def test_the_tail_detour_refuses_a_bad_weight():
+    with pytest.raises(ValueError, match=r"tail_detour_weight=-1.0: must be a finite number >= 0"):
+        plan(threats=[(0.0, 0.0, 1000.0)], tail_detour_weight=-1.0)
+    with pytest.raises(ValueError, match=r"tail_detour_weight=inf: must be a finite number >= 0"):
+        UavOnlinePathProblem(Scenario.paper(), tail_detour_weight=math.inf)

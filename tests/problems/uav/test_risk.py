@@ -193,20 +193,22 @@ def test_compiled_risk_pass_equals_the_brute_force_twin(n_samples):
     assert 0.05 < np.mean(pa > 0) < 0.95  # near passes and clear paths both
 
 
-def _mission_problem(encoding, kernel, model="risk", t_s=3.0, nearer_m=3000.0):
+def _mission_problem(encoding, kernel, model="risk", t_s=3.0, nearer_m=3000.0, **model_kw):
     m = UavOnlinePathProblem(Scenario.paper(), threat_model=model, encoding=encoding, kernel=kernel,
-                             fallback="none")
+                             fallback="none", **model_kw)
     pos, vel = m.initial_state()
     pos = pos + np.array([[nearer_m, nearer_m], [0, 0], [0, 0], [0, 0], [0, 0]])  # UAV0 nearer the threats
     return m.instance(pos, vel, 45.0, t_s, samples=m.sample_threats(pos, vel, t_s, np.random.default_rng(9)))
 
 
-@pytest.mark.parametrize("encoding", ["equal_step", "heading", "controls"])
-def test_numba_and_numpy_agree_for_every_encoding_under_risk(encoding):
+@pytest.mark.parametrize(("encoding", "detour"), [("equal_step", 0.0), ("heading", 0.0), ("controls", 0.0),
+                                                  ("controls", 1.0)])
+def test_numba_and_numpy_agree_for_every_encoding_under_risk(encoding, detour):
     pytest.importorskip("numba")
     # equal steps from the start: the straight line meets the centre threat beyond the risk horizon
     nearer = 0.0 if encoding == "equal_step" else 3000.0
-    a, b = _mission_problem(encoding, "numpy", nearer_m=nearer), _mission_problem(encoding, "numba", nearer_m=nearer)
+    kw = {"nearer_m": nearer, "tail_detour_weight": detour}
+    a, b = _mission_problem(encoding, "numpy", **kw), _mission_problem(encoding, "numba", **kw)
     rng = np.random.default_rng(1)
     if encoding == "equal_step":  # near the straight line, where the turn and segment rules can hold
         Y = np.clip(rng.normal(0.0, 120.0, (2000, a.dim)), a.lower, a.upper)
